@@ -1,0 +1,1 @@
+//! STUB: the paint colour table (one place for it).

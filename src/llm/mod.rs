@@ -1,0 +1,165 @@
+//! The model interface every agent calls through its Ctx, its request/response types and typed
+//! errors, and the choice of backend from a `--model` spec.
+//!
+//! Backends live in their own files; `scripted` answers from a list, for tests and demos.
+
+pub mod scripted;
+
+use async_trait::async_trait;
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    System,
+    User,
+    Assistant,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Message {
+    pub role: Role,
+    pub content: String,
+}
+
+impl Message {
+    pub fn user(content: impl Into<String>) -> Self {
+        Message {
+            role: Role::User,
+            content: content.into(),
+        }
+    }
+    pub fn system(content: impl Into<String>) -> Self {
+        Message {
+            role: Role::System,
+            content: content.into(),
+        }
+    }
+    pub fn assistant(content: impl Into<String>) -> Self {
+        Message {
+            role: Role::Assistant,
+            content: content.into(),
+        }
+    }
+}
+
+/// One model request: messages and every generation option. Its canonical JSON is the cache
+/// key and what `replay:` compares.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Request {
+    pub messages: Vec<Message>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_tokens: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stop: Vec<String>,
+    /// A JSON schema the answer must follow, where the backend supports structured output.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<serde_json::Value>,
+}
+
+impl Request {
+    /// A request of one user message with default options.
+    pub fn user(text: impl Into<String>) -> Self {
+        Request {
+            messages: vec![Message::user(text)],
+            ..Request::default()
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Usage {
+    pub tokens_in: u64,
+    pub tokens_out: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Response {
+    pub text: String,
+    pub usage: Usage,
+    /// As the server said it (`stop`, `length`, `STOP`, ...); unknown values are kept.
+    #[serde(default)]
+    pub finish_reason: Option<String>,
+    pub latency_ms: u64,
+    /// Answered from the response cache.
+    #[serde(default)]
+    pub cached: bool,
+    /// Attempts beyond the first that the backend needed.
+    #[serde(default)]
+    pub retries: u32,
+    /// Price in US dollars where known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost_usd: Option<f64>,
+}
+
+/// Failures a user can act on. Messages never contain a key.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+pub enum LlmError {
+    #[error("authentication failed for {backend}: {detail} (check the API key in the environment)")]
+    Auth { backend: String, detail: String },
+    #[error("rate limited by {backend}; retry after {}s", retry_after.map_or(0, |d| d.as_secs()))]
+    RateLimited {
+        backend: String,
+        retry_after: Option<Duration>,
+    },
+    #[error("quota exhausted at {backend}: {detail} (this does not recover by waiting)")]
+    QuotaExhausted { backend: String, detail: String },
+    #[error("{backend} did not answer within {}s", after.as_secs_f32())]
+    Timeout { backend: String, after: Duration },
+    #[error("the connection to {backend} closed before a complete answer: {detail}")]
+    ConnectionClosed { backend: String, detail: String },
+    #[error("{backend} answered HTTP {status}: {detail}")]
+    Server {
+        backend: String,
+        status: u16,
+        detail: String,
+    },
+    #[error("could not understand {backend}'s answer: {detail}")]
+    Unparseable { backend: String, detail: String },
+    #[error("the request is longer than {backend}'s context window: {detail}")]
+    ContextTooLong { backend: String, detail: String },
+    #[error("model configuration: {0}")]
+    Config(String),
+    #[error("replay diverged from the recording: {0}")]
+    ReplayDiverged(String),
+    #[error("the model call was cancelled")]
+    Cancelled,
+}
+
+impl LlmError {
+    /// Whether waiting and trying again may help.
+    pub fn is_transient(&self) -> bool {
+        matches!(
+            self,
+            LlmError::RateLimited { .. }
+                | LlmError::Timeout { .. }
+                | LlmError::ConnectionClosed { .. }
+                | LlmError::Server {
+                    status: 500..=599,
+                    ..
+                }
+        )
+    }
+}
+
+/// Receives text deltas as a streaming backend produces them (the playground shows them live).
+pub type TokenSink = tokio::sync::mpsc::UnboundedSender<String>;
+
+/// A chat model. Dropping the future cancels the call.
+#[async_trait]
+pub trait Llm: Send + Sync {
+    /// The spec this backend was built from, e.g. `openai:gpt-4o` (never contains a key).
+    fn name(&self) -> String;
+    /// One request. When `sink` is given and the backend streams, deltas are sent to it as they
+    /// arrive; the returned response always holds the whole text.
+    async fn complete(
+        &self,
+        request: &Request,
+        sink: Option<&TokenSink>,
+    ) -> Result<Response, LlmError>;
+}
