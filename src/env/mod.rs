@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod colour;
+pub mod grammar;
 pub mod nav;
 pub mod paint;
 pub mod parse;

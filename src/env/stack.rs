@@ -59,3 +59,8 @@ impl Dynamics for StackEnv {
         todo!()
     }
 }
+
+/// STUB (the stack engineer replaces it): the block colours of the suite.
+pub const COLOURS: &[&str] = &[
+    "red", "blue", "green", "yellow", "orange", "purple", "white", "black", "pink", "brown",
+];

@@ -1,0 +1,643 @@
+//! The Ctx: the one object through which an agent touches the world. Every model call, action
+//! and note passes here, so the budgets, the trace, stepping, cancelling and replay-then-live
+//! live in this one place.
+
+use super::control::{Control, Position, Update};
+use super::observer::Observer;
+use crate::env::parse::{self, Meta};
+use crate::env::{Env, Outcome, TaskId};
+use crate::llm::{Llm, LlmError, Request, Response};
+use crate::prompt::{Prompt, PromptSet};
+use crate::trace::{Event, NoteKind, Phase, TraceWriter};
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc::UnboundedSender;
+
+/// Budgets of one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limits {
+    /// K_max: interaction steps over the whole episode.
+    pub max_steps: u32,
+    /// N_max: planning attempts.
+    pub max_attempts: u32,
+    /// Model calls (ReAct-style agents get 2·K_max).
+    pub max_llm_calls: Option<u32>,
+    /// A fixed wall-clock time for the episode (the paper's Table 5 uses one minute).
+    pub wall_clock: Option<Duration>,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_steps: 100,
+            max_attempts: 20,
+            max_llm_calls: None,
+            wall_clock: None,
+        }
+    }
+}
+
+/// Why an agent stops before it returns on its own. Agents propagate it with `?`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// The goal was reached.
+    Success,
+    StepBudget,
+    AttemptBudget,
+    ModelCallBudget,
+    WallClock,
+    Cancelled,
+    /// A model call failed after the backend's own retries.
+    Model(LlmError),
+    /// The trace could not be written (nothing would be recorded: stop rather than lose it).
+    Trace(String),
+    /// A recorded prefix did not replay as recorded.
+    Replay(String),
+}
+
+/// How a plan's execution treats a failed action.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnFailure {
+    /// Task plans stop at their first failed action.
+    Stop,
+    /// Information-seeking plans run through failures: they are informative.
+    Continue,
+}
+
+/// One executed action with its answer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Exchange {
+    pub action: String,
+    pub observation: String,
+    pub ok: bool,
+    /// Not an interaction step (`think:`).
+    pub meta: bool,
+}
+
+/// The result of running a plan.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Executed {
+    pub exchanges: Vec<Exchange>,
+    /// The plan stopped at a failed action (task plans) or at `End`.
+    pub stopped_early: bool,
+    pub ended: bool,
+}
+
+/// Generation options applied to every model call of the episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Generation {
+    pub temperature: Option<f32>,
+    pub max_tokens: Option<u32>,
+    pub seed: Option<u64>,
+    /// Send a JSON schema with plan requests (structured output).
+    pub structured: bool,
+}
+
+/// Counters the runner reads for the summary.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub steps: u32,
+    pub attempts: u32,
+    pub llm_calls: u32,
+    pub tokens_in: u64,
+    pub tokens_out: u64,
+    pub cost_usd: Option<f64>,
+}
+
+pub struct Ctx {
+    env: Env,
+    llm: Option<Arc<dyn Llm>>,
+    prompts: PromptSet,
+    limits: Limits,
+    generation: Generation,
+    tally: Tally,
+    phase: Phase,
+    started: Instant,
+    events: Vec<Event>,
+    trace: Option<TraceWriter>,
+    control: Option<Control>,
+    updates: Option<UnboundedSender<Update>>,
+    observer: Option<Box<dyn Observer>>,
+    /// Recorded events still to be replayed before going live.
+    replay: VecDeque<Event>,
+    human: Option<tokio::sync::mpsc::Receiver<String>>,
+}
+
+impl std::fmt::Debug for Ctx {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ctx")
+            .field("task", &self.env.task())
+            .field("tally", &self.tally)
+            .field("events", &self.events.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Everything a Ctx is built from (the runner fills it from an episode spec).
+pub struct CtxParts {
+    pub env: Env,
+    pub llm: Option<Arc<dyn Llm>>,
+    pub prompts: PromptSet,
+    pub limits: Limits,
+    pub generation: Generation,
+    pub trace: Option<TraceWriter>,
+    pub control: Option<Control>,
+    pub updates: Option<UnboundedSender<Update>>,
+    pub observer: Option<Box<dyn Observer>>,
+    /// Events to replay (after the header) before going live.
+    pub replay: Vec<Event>,
+    pub human: Option<tokio::sync::mpsc::Receiver<String>>,
+}
+
+impl Ctx {
+    pub fn new(parts: CtxParts) -> Self {
+        Ctx {
+            env: parts.env,
+            llm: parts.llm,
+            prompts: parts.prompts,
+            limits: parts.limits,
+            generation: parts.generation,
+            tally: Tally::default(),
+            phase: Phase::Plan,
+            started: Instant::now(),
+            events: Vec::new(),
+            trace: parts.trace,
+            control: parts.control,
+            updates: parts.updates,
+            observer: parts.observer,
+            replay: parts.replay.into(),
+            human: parts.human,
+        }
+    }
+
+    // ----- what agents may read -----
+
+    pub fn task(&self) -> TaskId {
+        self.env.task()
+    }
+    /// The domain description.
+    pub fn domain(&self) -> &'static str {
+        self.env.domain()
+    }
+    pub fn goal(&self) -> String {
+        self.env.goal()
+    }
+    pub fn initial_observation(&self) -> String {
+        self.env.initial_observation()
+    }
+    pub fn action_forms(&self) -> &'static [&'static str] {
+        self.env.action_forms()
+    }
+    pub fn prompts(&self) -> &PromptSet {
+        &self.prompts
+    }
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+    pub fn generation(&self) -> &Generation {
+        &self.generation
+    }
+    pub fn tally(&self) -> &Tally {
+        &self.tally
+    }
+    pub fn steps_left(&self) -> u32 {
+        self.limits.max_steps.saturating_sub(self.tally.steps)
+    }
+    pub fn attempt(&self) -> u32 {
+        self.tally.attempts
+    }
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+    pub fn elapsed(&self) -> Duration {
+        self.started.elapsed()
+    }
+
+    /// The environment itself, for agents that are allowed to see it: the reference agent's
+    /// solver works on hypotheses built from the visible instance.
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+
+    // ----- recording -----
+
+    /// Records an event: trace file, driver updates, in-memory list.
+    pub(crate) fn record(&mut self, event: Event) -> Result<(), Stop> {
+        if let Some(w) = self.trace.as_mut() {
+            w.write(&event).map_err(|e| Stop::Trace(e.to_string()))?;
+        }
+        if let Some(tx) = &self.updates {
+            let _ = tx.send(Update::Event {
+                index: self.events.len(),
+                event: event.clone(),
+            });
+        }
+        self.events.push(event);
+        Ok(())
+    }
+
+    /// Notes something the agent derived (a plan, insights, a parse failure).
+    pub fn note(
+        &mut self,
+        phase: Phase,
+        kind: NoteKind,
+        text: impl Into<String>,
+    ) -> Result<(), Stop> {
+        // Notes in a replayed prefix are re-derived by the agent; drop the recorded copy.
+        if matches!(self.replay.front(), Some(Event::Note { .. })) {
+            self.replay.pop_front();
+        }
+        let attempt = self.tally.attempts;
+        self.record(Event::Note {
+            phase,
+            attempt,
+            kind,
+            text: text.into(),
+        })
+    }
+
+    // ----- budgets and gates -----
+
+    fn check_wall_clock(&self) -> Result<(), Stop> {
+        match self.limits.wall_clock {
+            Some(w) if self.started.elapsed() >= w && self.replay.is_empty() => {
+                Err(Stop::WallClock)
+            }
+            _ => Ok(()),
+        }
+    }
+
+    async fn gate(&mut self, phase: Phase) -> Result<(), Stop> {
+        self.phase = phase;
+        self.check_wall_clock()?;
+        if !self.replay.is_empty() {
+            return Ok(()); // a replayed prefix runs straight through
+        }
+        if let Some(c) = &self.control {
+            if c.is_paused()
+                && let Some(tx) = &self.updates
+            {
+                let _ = tx.send(Update::Paused);
+            }
+            let at = Position {
+                phase,
+                attempt: self.tally.attempts,
+            };
+            c.gate(at).await.map_err(|_| Stop::Cancelled)?;
+        }
+        Ok(())
+    }
+
+    /// Begins a planning attempt (1-based); fails once N_max attempts have been used.
+    pub fn begin_attempt(&mut self) -> Result<u32, Stop> {
+        if self.tally.attempts >= self.limits.max_attempts {
+            return Err(Stop::AttemptBudget);
+        }
+        if self.tally.steps >= self.limits.max_steps {
+            return Err(Stop::StepBudget);
+        }
+        self.tally.attempts += 1;
+        if matches!(self.replay.front(), Some(Event::Attempt { .. })) {
+            self.replay.pop_front();
+        }
+        let n = self.tally.attempts;
+        self.record(Event::Attempt { n })?;
+        Ok(n)
+    }
+
+    /// Resets the environment to the instance's initial state (LLM3's rule; the observer keeps
+    /// what it knows).
+    pub fn reset_env(&mut self) -> Result<(), Stop> {
+        if matches!(self.replay.front(), Some(Event::Reset { .. })) {
+            self.replay.pop_front();
+        }
+        self.env.reset();
+        if let Some(o) = self.observer.as_mut() {
+            o.on_reset();
+        }
+        let attempt = self.tally.attempts;
+        self.record(Event::Reset { attempt })
+    }
+
+    // ----- model calls -----
+
+    /// One model call with a rendered prompt; returns the model's text.
+    pub async fn llm(
+        &mut self,
+        phase: Phase,
+        prompt: Prompt,
+        schema: Option<serde_json::Value>,
+    ) -> Result<String, Stop> {
+        if let Some(max) = self.limits.max_llm_calls
+            && self.tally.llm_calls >= max
+        {
+            return Err(Stop::ModelCallBudget);
+        }
+        self.gate(phase).await?;
+        let request = Request {
+            messages: vec![crate::llm::Message::user(prompt.text)],
+            temperature: self.generation.temperature,
+            max_tokens: self.generation.max_tokens,
+            seed: self.generation.seed,
+            stop: Vec::new(),
+            schema: if self.generation.structured {
+                schema
+            } else {
+                None
+            },
+        };
+        let attempt = self.tally.attempts;
+        let result = match self.replay.pop_front() {
+            Some(Event::Llm {
+                request: recorded,
+                response,
+                error,
+                ..
+            }) => {
+                if recorded != request {
+                    return Err(Stop::Replay(format!(
+                        "model call {} differs from the recording",
+                        self.tally.llm_calls + 1
+                    )));
+                }
+                match (response, error) {
+                    (Some(r), _) => Ok(r),
+                    (None, e) => {
+                        Err(LlmError::Config(e.unwrap_or_else(|| {
+                            "recorded call has no response".to_string()
+                        })))
+                    }
+                }
+            }
+            Some(other) => {
+                return Err(Stop::Replay(format!(
+                    "expected {} in the recording, the agent made a model call",
+                    describe(&other)
+                )));
+            }
+            None => self.call_live(phase, &prompt.template, &request).await,
+        };
+        self.tally.llm_calls += 1;
+        match result {
+            Ok(response) => {
+                self.tally.tokens_in += response.usage.tokens_in;
+                self.tally.tokens_out += response.usage.tokens_out;
+                if let Some(c) = response.cost_usd {
+                    *self.tally.cost_usd.get_or_insert(0.0) += c;
+                }
+                let text = response.text.clone();
+                self.record(Event::Llm {
+                    phase,
+                    attempt,
+                    template: prompt.template,
+                    request,
+                    response: Some(response),
+                    error: None,
+                })?;
+                Ok(text)
+            }
+            Err(e) => {
+                self.record(Event::Llm {
+                    phase,
+                    attempt,
+                    template: prompt.template,
+                    request,
+                    response: None,
+                    error: Some(e.to_string()),
+                })?;
+                Err(Stop::Model(e))
+            }
+        }
+    }
+
+    async fn call_live(
+        &mut self,
+        phase: Phase,
+        template: &str,
+        request: &Request,
+    ) -> Result<Response, LlmError> {
+        let Some(llm) = self.llm.clone() else {
+            return Err(LlmError::Config(
+                "this agent needs a model: pass --model".to_string(),
+            ));
+        };
+        if let Some(tx) = &self.updates {
+            let _ = tx.send(Update::Waiting {
+                phase,
+                template: template.to_string(),
+            });
+        }
+        let (tok_tx, mut tok_rx) = tokio::sync::mpsc::unbounded_channel::<String>();
+        let updates = self.updates.clone();
+        let forward = async move {
+            while let Some(t) = tok_rx.recv().await {
+                if let Some(u) = &updates {
+                    let _ = u.send(Update::Token(t));
+                }
+            }
+        };
+        let sink = self.updates.as_ref().map(|_| tok_tx);
+        let call = async {
+            let r = llm.complete(request, sink.as_ref()).await;
+            drop(sink);
+            r
+        };
+        let remaining = self
+            .limits
+            .wall_clock
+            .map(|w| w.saturating_sub(self.started.elapsed()));
+        let cancel = {
+            let c = self.control.clone();
+            async move {
+                match c {
+                    Some(c) => c.cancelled().await,
+                    None => std::future::pending().await,
+                }
+            }
+        };
+        let timed = async {
+            match remaining {
+                Some(rem) => {
+                    tokio::time::timeout(rem, call)
+                        .await
+                        .unwrap_or(Err(LlmError::Timeout {
+                            backend: llm.name(),
+                            after: rem,
+                        }))
+                }
+                None => call.await,
+            }
+        };
+        tokio::select! {
+            (r, _) = futures::future::join(timed, forward) => r,
+            _ = cancel => Err(LlmError::Cancelled),
+        }
+    }
+
+    // ----- actions -----
+
+    /// Sends one action. Meta-actions (`think:`, `End`) are answered here and are not steps.
+    /// Reaching the goal stops the agent with [`Stop::Success`].
+    pub async fn act(&mut self, phase: Phase, action: &str) -> Result<Exchange, Stop> {
+        let action = action.trim().to_string();
+        let attempt = self.tally.attempts;
+        if let Some(m) = parse::meta(&action) {
+            let observation = match m {
+                Meta::Think => parse::THINK_ANSWER.to_string(),
+                Meta::End => String::new(),
+            };
+            if matches!(self.replay.front(), Some(Event::Meta { .. })) {
+                self.replay.pop_front();
+            }
+            self.record(Event::Meta {
+                phase,
+                attempt,
+                action: action.clone(),
+                observation: observation.clone(),
+            })?;
+            return Ok(Exchange {
+                action,
+                observation,
+                ok: true,
+                meta: true,
+            });
+        }
+        if self.tally.steps >= self.limits.max_steps {
+            return Err(Stop::StepBudget);
+        }
+        self.gate(phase).await?;
+        let outcome: Outcome = self.env.step(&action);
+        match self.replay.pop_front() {
+            None => {}
+            Some(Event::Action {
+                action: a,
+                observation: o,
+                ..
+            }) if a == action && o == outcome.observation => {}
+            Some(other) => {
+                return Err(Stop::Replay(format!(
+                    "expected {}, the agent sent '{action}' and got '{}'",
+                    describe(&other),
+                    outcome.observation
+                )));
+            }
+        }
+        self.tally.steps += 1;
+        let step = self.tally.steps;
+        self.record(Event::Action {
+            phase,
+            attempt,
+            step,
+            action: action.clone(),
+            observation: outcome.observation.clone(),
+            ok: outcome.ok,
+            goal_reached: outcome.goal_reached,
+        })?;
+        if let Some(o) = self.observer.as_mut()
+            && let Some(b) = o.observe(&action, &outcome)
+        {
+            if matches!(self.replay.front(), Some(Event::Belief { .. })) {
+                self.replay.pop_front();
+            }
+            self.record(Event::Belief {
+                step,
+                hypotheses: b.hypotheses,
+                entropy_bits: b.entropy_bits,
+                bits_learned: b.bits_learned,
+            })?;
+        }
+        if outcome.goal_reached {
+            return Err(Stop::Success);
+        }
+        Ok(Exchange {
+            action,
+            observation: outcome.observation,
+            ok: outcome.ok,
+            meta: false,
+        })
+    }
+
+    /// Runs a plan: task plans stop at the first failure, seeking plans run through; `End`
+    /// stops the plan. Running out of steps stops the agent.
+    pub async fn execute(
+        &mut self,
+        phase: Phase,
+        plan: &[String],
+        on_failure: OnFailure,
+    ) -> Result<Executed, Stop> {
+        let mut done = Executed::default();
+        for action in plan {
+            let ex = self.act(phase, action).await?;
+            let failed = !ex.ok;
+            let ended = ex.meta && parse::meta(&ex.action) == Some(Meta::End);
+            done.exchanges.push(ex);
+            if ended {
+                done.ended = true;
+                done.stopped_early = true;
+                break;
+            }
+            if failed && on_failure == OnFailure::Stop {
+                done.stopped_early = true;
+                break;
+            }
+        }
+        Ok(done)
+    }
+
+    /// The next line a person types (the `human` agent); `None` when input has ended.
+    pub async fn human_line(&mut self) -> Result<Option<String>, Stop> {
+        self.gate(Phase::Manual).await?;
+        // Replayed human actions come from the recording.
+        if let Some(Event::Action { action, .. } | Event::Meta { action, .. }) = self.replay.front()
+        {
+            return Ok(Some(action.clone()));
+        }
+        let Some(rx) = self.human.as_mut() else {
+            return Ok(None);
+        };
+        let cancel = {
+            let c = self.control.clone();
+            async move {
+                match c {
+                    Some(c) => c.cancelled().await,
+                    None => std::future::pending().await,
+                }
+            }
+        };
+        tokio::select! {
+            line = rx.recv() => Ok(line),
+            _ = cancel => Err(Stop::Cancelled),
+        }
+    }
+
+    /// Whether the recorded prefix has been fully replayed (the episode is live).
+    pub fn is_live(&self) -> bool {
+        self.replay.is_empty()
+    }
+
+    pub(crate) fn finish(
+        self,
+    ) -> (
+        Vec<Event>,
+        Option<TraceWriter>,
+        Tally,
+        Option<Box<dyn Observer>>,
+    ) {
+        (self.events, self.trace, self.tally, self.observer)
+    }
+}
+
+fn describe(e: &Event) -> String {
+    match e {
+        Event::Llm { template, .. } => format!("a model call ({template})"),
+        Event::Action { action, .. } => format!("the action '{action}'"),
+        Event::Meta { action, .. } => format!("the meta-action '{action}'"),
+        Event::Attempt { n } => format!("the start of attempt {n}"),
+        Event::Reset { .. } => "an environment reset".to_string(),
+        Event::Note { kind, .. } => format!("a note ({kind:?})"),
+        Event::Belief { .. } => "an observer update".to_string(),
+        Event::Header(_) => "the header".to_string(),
+        Event::Summary(_) => "the summary".to_string(),
+    }
+}

@@ -1,0 +1,242 @@
+//! Runs one episode: builds the environment and the Ctx, writes the trace header, runs the
+//! agent, turns how it stopped into the summary.
+
+use super::control::{Control, Update};
+use super::ctx::{Ctx, CtxParts, Generation, Limits, Stop};
+use super::observer::Observer;
+use super::{AgentConfig, AgentKind, run_agent};
+use crate::env::{Env, EnvError, SUITE, TaskId};
+use crate::llm::Llm;
+use crate::prompt::PromptSet;
+use crate::trace::{Event, Header, StopReason, Summary, TraceError, TraceWriter};
+use std::path::PathBuf;
+use std::sync::Arc;
+use tokio::sync::mpsc::{Receiver, UnboundedSender};
+
+/// Everything that defines an episode.
+pub struct EpisodeSpec {
+    pub task: TaskId,
+    pub instance: usize,
+    pub agent: AgentKind,
+    pub config: AgentConfig,
+    pub llm: Option<Arc<dyn Llm>>,
+    pub prompts: PromptSet,
+    pub limits: Limits,
+    pub generation: Generation,
+    pub trace_path: Option<PathBuf>,
+    pub control: Option<Control>,
+    pub updates: Option<UnboundedSender<Update>>,
+    pub observer: Option<Box<dyn Observer>>,
+    /// A recorded episode and the number of its events (after the header) to replay before
+    /// going live: replay-then-live.
+    pub replay: Option<(Vec<Event>, usize)>,
+    /// Lines typed by a person (the `human` agent).
+    pub human: Option<Receiver<String>>,
+}
+
+impl EpisodeSpec {
+    /// An episode with default budgets and prompts, no trace, no driver.
+    pub fn new(task: TaskId, instance: usize, agent: AgentKind) -> Self {
+        EpisodeSpec {
+            task,
+            instance,
+            agent,
+            config: AgentConfig::default(),
+            llm: None,
+            prompts: PromptSet::builtin(),
+            limits: Limits::default(),
+            generation: Generation::default(),
+            trace_path: None,
+            control: None,
+            updates: None,
+            observer: None,
+            replay: None,
+            human: None,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+    #[error("the trace could not be written: {0}")]
+    TraceWrite(String),
+    #[error("replay failed: {0}")]
+    Replay(String),
+}
+
+/// The outcome of one episode.
+#[derive(Clone, Debug)]
+pub struct EpisodeResult {
+    pub summary: Summary,
+    /// Every event, header first, summary last.
+    pub events: Vec<Event>,
+    pub trace_path: Option<PathBuf>,
+}
+
+/// RFC 3339 time of now, UTC, to the second.
+pub fn now_rfc3339() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    )
+}
+
+/// Runs one episode to its verdict.
+pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
+    let env = Env::open(spec.task, spec.instance)?;
+    let trace = match &spec.trace_path {
+        Some(p) => Some(TraceWriter::create(p)?),
+        None => None,
+    };
+    let model = spec
+        .llm
+        .as_ref()
+        .filter(|_| spec.agent.needs_model())
+        .map(|l| l.name())
+        .unwrap_or_else(|| "none".to_string());
+    let header = Header {
+        suite: SUITE.to_string(),
+        task: spec.task.as_str().to_string(),
+        instance: spec.instance,
+        agent: spec.agent.as_str().to_string(),
+        agent_config: spec.config.as_map(),
+        model,
+        prompt_hashes: spec.prompts.hashes(),
+        program_version: env!("CARGO_PKG_VERSION").to_string(),
+        max_steps: spec.limits.max_steps,
+        max_attempts: spec.limits.max_attempts,
+        wall_clock_ms: spec.limits.wall_clock.map(|d| d.as_millis() as u64),
+        seed: spec.generation.seed,
+        started_at: now_rfc3339(),
+    };
+    let replay = match spec.replay {
+        Some((events, upto)) => {
+            let body: Vec<Event> = events
+                .into_iter()
+                .skip(1)
+                .filter(|e| !matches!(e, Event::Summary(_)))
+                .collect();
+            if upto > body.len() {
+                return Err(RunError::Replay(format!(
+                    "the recording has {} events after its header; cannot replay {upto}",
+                    body.len()
+                )));
+            }
+            body.into_iter().take(upto).collect()
+        }
+        None => Vec::new(),
+    };
+    let mut limits = spec.limits.clone();
+    if spec.agent == AgentKind::React && limits.max_llm_calls.is_none() {
+        limits.max_llm_calls = Some(2 * limits.max_steps);
+    }
+    let updates = spec.updates.clone();
+    let mut ctx = Ctx::new(CtxParts {
+        env,
+        llm: spec.llm.clone(),
+        prompts: spec.prompts,
+        limits,
+        generation: spec.generation,
+        trace,
+        control: spec.control,
+        updates: spec.updates,
+        observer: spec.observer,
+        replay,
+        human: spec.human,
+    });
+    ctx.record(Event::Header(header))
+        .map_err(|e| RunError::TraceWrite(format!("{e:?}")))?;
+
+    let outcome = run_agent(spec.agent, &spec.config, &mut ctx).await;
+    let stop = match outcome {
+        Ok(()) => StopReason::AgentEnded,
+        Err(Stop::Success) => StopReason::Success,
+        Err(Stop::StepBudget) => StopReason::StepBudget,
+        Err(Stop::AttemptBudget) => StopReason::AttemptBudget,
+        Err(Stop::ModelCallBudget) => StopReason::ModelCallBudget,
+        Err(Stop::WallClock) => StopReason::WallClock,
+        Err(Stop::Cancelled) => StopReason::Cancelled,
+        Err(Stop::Model(_)) => StopReason::ModelError,
+        Err(Stop::Trace(e)) => return Err(RunError::TraceWrite(e)),
+        Err(Stop::Replay(e)) => return Err(RunError::Replay(e)),
+    };
+    let elapsed = ctx.elapsed();
+    let (mut events, mut trace, tally, observer) = ctx.finish();
+    let success = stop == StopReason::Success;
+    let bits: f64 = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Belief { bits_learned, .. } => Some(*bits_learned),
+            _ => None,
+        })
+        .sum();
+    let bits_per_step = observer.as_ref().map(|_| {
+        if tally.steps > 0 {
+            bits / f64::from(tally.steps)
+        } else {
+            0.0
+        }
+    });
+    let failure = match (&observer, success) {
+        (Some(o), false) => Some(
+            if o.decision_certain() {
+                "downstream"
+            } else {
+                "information-seeking"
+            }
+            .to_string(),
+        ),
+        _ => None,
+    };
+    let summary = Summary {
+        success,
+        steps: tally.steps,
+        attempts: tally.attempts,
+        llm_calls: tally.llm_calls,
+        tokens_in: tally.tokens_in,
+        tokens_out: tally.tokens_out,
+        wall_ms: elapsed.as_millis() as u64,
+        stop,
+        cost_usd: tally.cost_usd,
+        bits_per_step,
+        failure,
+    };
+    let last = Event::Summary(summary.clone());
+    if let Some(w) = trace.as_mut() {
+        w.write(&last)?;
+    }
+    if let Some(tx) = &updates {
+        let _ = tx.send(Update::Event {
+            index: events.len(),
+            event: last.clone(),
+        });
+        let _ = tx.send(Update::Finished(summary.clone()));
+    }
+    events.push(last);
+    Ok(EpisodeResult {
+        summary,
+        events,
+        trace_path: spec.trace_path,
+    })
+}
