@@ -23,3 +23,8 @@ pub trait Observer: Send {
     /// Whether the decision-relevant hidden state is now certain (for failure attribution).
     fn decision_certain(&self) -> bool;
 }
+
+/// The ideal observer for an episode of `task`, where the reference agent provides one.
+pub fn for_task(_task: crate::env::TaskId, _instance: usize) -> Option<Box<dyn Observer>> {
+    None
+}

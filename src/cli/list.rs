@@ -18,7 +18,12 @@ pub fn run(args: ListArgs) -> anyhow::Result<ExitCode> {
                 println!("{t}");
             }
         }
-        Listing::Agents | Listing::Models => {
+        Listing::Agents => {
+            for a in crate::agent::AgentKind::ALL {
+                println!("{:<15} {}", a.as_str(), a.describe());
+            }
+        }
+        Listing::Models => {
             anyhow::bail!("listing {:?} is not available yet", args.what)
         }
     }

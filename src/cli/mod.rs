@@ -2,6 +2,8 @@
 
 pub mod env_cmd;
 pub mod list;
+pub mod model_args;
+pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,6 +23,8 @@ pub struct Cli {
 pub enum Command {
     /// Play one task in line mode: actions on stdin, answers on stdout.
     Env(env_cmd::EnvArgs),
+    /// Run one episode of one agent.
+    Run(run_cmd::RunArgs),
     /// List tasks, agents or models.
     List(ListArgs),
 }
@@ -38,6 +42,7 @@ pub struct ListArgs {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
+        Some(Command::Run(a)) => run_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.

@@ -1,0 +1,443 @@
+//! Every agent driven by scripted model answers through the real runner and Ctx: success on
+//! every family, each failure path, Algorithm 1's history rule, determinism and replay.
+
+use infoseeker::agent::{AgentConfig, AgentKind, EpisodeSpec, Limits, run_episode};
+use infoseeker::env::{Env, TaskId};
+use infoseeker::llm::scripted::ScriptedLlm;
+use infoseeker::llm::{Llm, LlmError};
+use infoseeker::trace::{Event, NoteKind, Phase, StopReason};
+use serde_json::json;
+use std::sync::Arc;
+
+/// One task per family, plus the perturbed ones where the scripted plan must respect the truth.
+const TASKS: [TaskId; 5] = [
+    TaskId::ArmPerturbed,
+    TaskId::NavPerturbed,
+    TaskId::PaintWronglabel,
+    TaskId::StackSinglePerturbed,
+    TaskId::StackMultipleBasic,
+];
+
+/// A state-preserving probe for the seeking plan.
+fn probe(task: TaskId) -> &'static str {
+    match task.family() {
+        infoseeker::env::Family::Arm => "Check",
+        infoseeker::env::Family::Nav => "check",
+        infoseeker::env::Family::Paint => "Check A",
+        _ => "check inventory",
+    }
+}
+
+fn solution(task: TaskId, index: usize) -> Vec<String> {
+    Env::open(task, index)
+        .unwrap()
+        .solve()
+        .expect("certified instances are solvable")
+}
+
+fn seek_answer(task: TaskId) -> String {
+    json!({"Reasoning": "probe first", "Steps": [{"Goal": "look", "Action Plan": [probe(task)]}]})
+        .to_string()
+}
+
+fn plan_answer(key: &str, plan: &[String]) -> String {
+    format!(
+        "Here you go:\n```json\n{}\n```",
+        json!({"Reasoning": "use what was learned", key: plan})
+    )
+}
+
+async fn run(spec: EpisodeSpec) -> infoseeker::agent::EpisodeResult {
+    run_episode(spec).await.expect("episode runs")
+}
+
+fn spec_with(
+    task: TaskId,
+    agent: AgentKind,
+    answers: Vec<String>,
+) -> (EpisodeSpec, Arc<ScriptedLlm>) {
+    let llm = Arc::new(ScriptedLlm::new(answers));
+    let mut spec = EpisodeSpec::new(task, 0, agent);
+    spec.llm = Some(llm.clone() as Arc<dyn Llm>);
+    (spec, llm)
+}
+
+fn actions(events: &[Event]) -> Vec<(Phase, String)> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Action { phase, action, .. } => Some((*phase, action.clone())),
+            _ => None,
+        })
+        .collect()
+}
+
+#[tokio::test]
+async fn infoseeker_succeeds_on_every_family() {
+    for task in TASKS {
+        let plan = solution(task, 0);
+        let answers = vec![
+            seek_answer(task),
+            "- nothing unexpected".to_string(),
+            plan_answer("Solution Plan", &plan),
+        ];
+        let (spec, _) = spec_with(task, AgentKind::Infoseeker, answers);
+        let r = run(spec).await;
+        assert!(r.summary.success, "{task}: {:?}", r.summary);
+        assert_eq!(r.summary.attempts, 1);
+        assert_eq!(r.summary.llm_calls, 3);
+        let acts = actions(&r.events);
+        assert_eq!(acts[0], (Phase::Seek, probe(task).to_string()), "{task}");
+        assert!(acts[1..].iter().all(|(p, _)| *p == Phase::Plan));
+        assert_eq!(r.summary.steps as usize, acts.len());
+        assert!(matches!(r.events.last(), Some(Event::Summary(_))));
+    }
+}
+
+#[tokio::test]
+async fn baselines_succeed_on_every_family() {
+    for task in TASKS {
+        let plan = solution(task, 0);
+        // vanilla and icl: one plan.
+        for (agent, key) in [
+            (AgentKind::Vanilla, "Solution Plan"),
+            (AgentKind::Icl, "Full Plan"),
+        ] {
+            let (spec, _) = spec_with(task, agent, vec![plan_answer(key, &plan)]);
+            let r = run(spec).await;
+            assert!(r.summary.success, "{agent} {task}: {:?}", r.summary);
+        }
+        // react: a thought, then one action per call.
+        let mut answers = vec!["think: I will follow the obvious route.".to_string()];
+        answers.extend(plan.iter().map(|a| format!("> {a}\n")));
+        let (spec, _) = spec_with(task, AgentKind::React, answers);
+        let r = run(spec).await;
+        assert!(r.summary.success, "react {task}: {:?}", r.summary);
+        assert_eq!(r.summary.steps as usize, plan.len());
+        assert!(
+            r.events
+                .iter()
+                .any(|e| matches!(e, Event::Meta { observation, .. } if observation == "OK."))
+        );
+        // llm3: a failing first plan, then the solution after a reset.
+        for agent in [AgentKind::Llm3Backtrack, AgentKind::Llm3Scratch] {
+            let bad = plan_answer(
+                "Full Plan",
+                &["fly to the moon".to_string(), plan[0].clone()],
+            );
+            let (spec, _) = spec_with(task, agent, vec![bad, plan_answer("Full Plan", &plan)]);
+            let r = run(spec).await;
+            assert!(r.summary.success, "{agent} {task}: {:?}", r.summary);
+            assert_eq!(r.summary.attempts, 2);
+            assert!(
+                r.events
+                    .iter()
+                    .any(|e| matches!(e, Event::Reset { attempt: 2 }))
+            );
+            // The first rollout stopped at its first failure: the second action never ran.
+            assert_eq!(actions(&r.events)[0].1, "fly to the moon");
+            assert_eq!(r.summary.steps as usize, 1 + plan.len());
+        }
+        // scripted
+        let mut spec = EpisodeSpec::new(task, 0, AgentKind::Scripted);
+        spec.config = AgentConfig {
+            script: plan.clone(),
+            ..AgentConfig::default()
+        };
+        assert!(run(spec).await.summary.success, "scripted {task}");
+    }
+}
+
+#[tokio::test]
+async fn human_agent_plays_typed_lines() {
+    let task = TaskId::NavBasic;
+    let (tx, rx) = tokio::sync::mpsc::channel(64);
+    for a in solution(task, 0) {
+        tx.send(a).await.unwrap();
+    }
+    let mut spec = EpisodeSpec::new(task, 0, AgentKind::Human);
+    spec.human = Some(rx);
+    let r = run(spec).await;
+    assert!(r.summary.success);
+    assert!(actions(&r.events).iter().all(|(p, _)| *p == Phase::Manual));
+}
+
+#[tokio::test]
+async fn unparseable_output_costs_the_attempt_not_the_run() {
+    let task = TaskId::ArmBasic;
+    let plan = solution(task, 0);
+    let answers = vec![
+        "I would rather not answer in JSON.".to_string(),
+        "{\"Reasoning\": \"no plan key\"}".to_string(),
+        plan_answer("Solution Plan", &plan),
+    ];
+    let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, answers);
+    spec.config.no_seek = true;
+    spec.config.no_extract = true;
+    let r = run(spec).await;
+    assert!(r.summary.success, "{:?}", r.summary);
+    assert_eq!(r.summary.attempts, 3);
+    let parse_errors: Vec<&String> = r
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Note {
+                kind: NoteKind::ParseError,
+                text,
+                ..
+            } => Some(text),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(parse_errors.len(), 2);
+    assert!(
+        parse_errors[0].contains("I would rather not answer"),
+        "raw text is kept"
+    );
+}
+
+#[tokio::test]
+async fn invalid_actions_count_as_steps_and_stop_task_plans() {
+    let task = TaskId::PaintBasic;
+    let answers = vec![plan_answer(
+        "Solution Plan",
+        &["Paint the wall".to_string(), "Check A".to_string()],
+    )];
+    let (mut spec, _) = spec_with(task, AgentKind::Vanilla, answers);
+    spec.limits.max_attempts = 1;
+    let r = run(spec).await;
+    assert!(!r.summary.success);
+    assert_eq!(r.summary.stop, StopReason::AttemptBudget);
+    assert_eq!(
+        r.summary.steps, 1,
+        "the failed action counts; the plan stops there"
+    );
+    assert!(r.events.iter().any(|e| matches!(e, Event::Action { observation, ok: false, .. } if observation.starts_with("Invalid action: 'Paint the wall'"))));
+}
+
+#[tokio::test]
+async fn seeking_plans_run_through_failures() {
+    let task = TaskId::PaintBasic;
+    let seek = json!({"Reasoning": "r", "Steps": [{"Goal": "g", "Action Plan": ["Paint it", "Check A", "Check B"]}]}).to_string();
+    let (mut spec, _) = spec_with(
+        task,
+        AgentKind::Infoseeker,
+        vec![
+            seek,
+            "nothing".into(),
+            plan_answer("Solution Plan", &solution(task, 0)),
+        ],
+    );
+    spec.limits.max_attempts = 1;
+    let r = run(spec).await;
+    let seek_actions: Vec<_> = actions(&r.events)
+        .into_iter()
+        .filter(|(p, _)| *p == Phase::Seek)
+        .collect();
+    assert_eq!(seek_actions.len(), 3);
+    assert!(r.summary.success);
+}
+
+#[tokio::test]
+async fn a_model_error_mid_episode_ends_it_recorded() {
+    let task = TaskId::ArmBasic;
+    let llm = Arc::new(ScriptedLlm::with_results(vec![
+        Ok(seek_answer(task)),
+        Err(LlmError::Server {
+            backend: "test".into(),
+            status: 503,
+            detail: "overloaded".into(),
+        }),
+    ]));
+    let mut spec = EpisodeSpec::new(task, 0, AgentKind::Infoseeker);
+    spec.llm = Some(llm);
+    let r = run(spec).await;
+    assert_eq!(r.summary.stop, StopReason::ModelError);
+    assert!(
+        r.events
+            .iter()
+            .any(|e| matches!(e, Event::Llm { error: Some(msg), .. } if msg.contains("503")))
+    );
+}
+
+#[tokio::test]
+async fn step_budget_is_over_the_whole_episode() {
+    let task = TaskId::NavBasic;
+    let checks: Vec<String> = vec!["check".to_string(); 4];
+    let answers: Vec<String> = (0..10)
+        .map(|_| plan_answer("Solution Plan", &checks))
+        .collect();
+    let (mut spec, _) = spec_with(task, AgentKind::Vanilla, answers);
+    spec.limits = Limits {
+        max_steps: 10,
+        ..Limits::default()
+    };
+    let r = run(spec).await;
+    assert_eq!(r.summary.stop, StopReason::StepBudget);
+    assert_eq!(r.summary.steps, 10);
+    assert_eq!(r.summary.attempts, 3);
+}
+
+#[tokio::test]
+async fn react_gets_at_most_two_calls_per_step() {
+    let task = TaskId::ArmBasic;
+    let answers: Vec<String> = (0..50)
+        .map(|i| format!("think: still thinking {i}"))
+        .collect();
+    let (mut spec, _) = spec_with(task, AgentKind::React, answers);
+    spec.limits.max_steps = 10;
+    let r = run(spec).await;
+    assert_eq!(r.summary.stop, StopReason::ModelCallBudget);
+    assert_eq!(r.summary.llm_calls, 20);
+    assert_eq!(r.summary.steps, 0, "thoughts are not steps");
+}
+
+/// A model that takes its time, for the wall-clock budget.
+struct Slow(ScriptedLlm);
+
+#[async_trait::async_trait]
+impl Llm for Slow {
+    fn name(&self) -> String {
+        "slow".into()
+    }
+    async fn complete(
+        &self,
+        r: &infoseeker::llm::Request,
+        s: Option<&infoseeker::llm::TokenSink>,
+    ) -> Result<infoseeker::llm::Response, LlmError> {
+        tokio::time::sleep(std::time::Duration::from_millis(40)).await;
+        self.0.complete(r, s).await
+    }
+}
+
+#[tokio::test]
+async fn wall_clock_budget_stops_the_episode() {
+    let task = TaskId::ArmBasic;
+    let answers: Vec<String> = (0..100)
+        .map(|_| plan_answer("Solution Plan", &["Check".to_string()]))
+        .collect();
+    let mut spec = EpisodeSpec::new(task, 0, AgentKind::Vanilla);
+    spec.llm = Some(Arc::new(Slow(ScriptedLlm::new(answers))));
+    spec.limits.wall_clock = Some(std::time::Duration::from_millis(150));
+    let r = run(spec).await;
+    assert_eq!(r.summary.stop, StopReason::WallClock);
+    assert!(r.summary.llm_calls < 100);
+}
+
+#[tokio::test]
+async fn algorithm_one_resets_the_history_after_planning() {
+    // Attempt 1: seek (Check), plan (one failing action). Attempt 2: the seeking prompt must
+    // show the attempt-1 task execution and not the attempt-1 seeking actions.
+    let task = TaskId::ArmPerturbed;
+    let plan = solution(task, 0);
+    let answers = vec![
+        json!({"Reasoning": "r", "Steps": [{"Goal": "g", "Action Plan": ["Help"]}]}).to_string(),
+        "insight one".to_string(),
+        plan_answer("Solution Plan", &["Move 9.0 9.0".to_string()]),
+        json!({"Reasoning": "r", "Steps": [{"Goal": "g", "Action Plan": ["Check"]}]}).to_string(),
+        "insight two".to_string(),
+        plan_answer("Solution Plan", &plan),
+    ];
+    let (spec, llm) = spec_with(task, AgentKind::Infoseeker, answers);
+    let r = run(spec).await;
+    assert!(r.summary.success, "{:?}", r.summary);
+    let reqs = llm.requests();
+    let text = |i: usize| reqs[i].messages[0].content.clone();
+    // Extraction in attempt 1 sees the seeking action.
+    assert!(text(1).contains("Help"));
+    // The attempt-2 seeking prompt sees the failed task action, not attempt 1's seeking.
+    assert!(text(3).contains("Move 9.0 9.0") && text(3).contains("out of reach"));
+    assert!(!text(3).contains("Action: Help"));
+    // The attempt-2 extraction sees attempt-1 task execution and attempt-2 seeking.
+    assert!(text(4).contains("Move 9.0 9.0") && text(4).contains("Action: Check"));
+    // Insights reach the planner.
+    assert!(text(5).contains("insight two"));
+    // Steps: Help, Move 9 9, Check, then the plan.
+    assert_eq!(r.summary.steps as usize, 3 + plan.len());
+}
+
+fn strip_times(events: &[Event]) -> Vec<serde_json::Value> {
+    events
+        .iter()
+        .map(|e| {
+            let mut v = serde_json::to_value(e).unwrap();
+            for key in ["started_at", "wall_ms", "latency_ms"] {
+                strip(&mut v, key);
+            }
+            v
+        })
+        .collect()
+}
+
+fn strip(v: &mut serde_json::Value, key: &str) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.remove(key);
+            m.values_mut().for_each(|x| strip(x, key));
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| strip(x, key)),
+        _ => {}
+    }
+}
+
+fn recorded_answers(events: &[Event]) -> Vec<String> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Llm {
+                response: Some(r), ..
+            } => Some(r.text.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[tokio::test]
+async fn same_answers_same_trace_and_replay_from_every_event() {
+    let task = TaskId::NavPerturbed;
+    let plan = solution(task, 0);
+    let answers = vec![
+        seek_answer(task),
+        "the controls look fine".to_string(),
+        plan_answer(
+            "Solution Plan",
+            &["forward".to_string(), "forward".to_string()],
+        ),
+        seek_answer(task),
+        "left and right are swapped".to_string(),
+        plan_answer("Solution Plan", &plan),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let mut traces = Vec::new();
+    for i in 0..2 {
+        let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, answers.clone());
+        spec.trace_path = Some(dir.path().join(format!("t{i}.jsonl")));
+        let r = run(spec).await;
+        traces.push(infoseeker::trace::read(&r.trace_path.unwrap()).unwrap());
+    }
+    assert_eq!(
+        strip_times(&traces[0]),
+        strip_times(&traces[1]),
+        "byte-identical but for timestamps"
+    );
+    let recorded = &traces[0];
+    let body = recorded.len() - 2; // events between header and summary
+    for upto in 0..=body {
+        let replayed_calls = recorded[1..=upto]
+            .iter()
+            .filter(|e| matches!(e, Event::Llm { .. }))
+            .count();
+        let rest: Vec<String> = recorded_answers(recorded)
+            .into_iter()
+            .skip(replayed_calls)
+            .collect();
+        let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, rest);
+        spec.replay = Some((recorded.clone(), upto));
+        let r = run(spec).await;
+        assert_eq!(
+            strip_times(&r.events),
+            strip_times(recorded),
+            "replay of {upto} events then live"
+        );
+    }
+}
