@@ -66,7 +66,7 @@ impl PaintInstance {
     pub fn final_contents(&self) -> Option<Mixture> {
         let r = colour::recipe_of(&self.target_colour)?;
         let size = r.total();
-        (size > 0 && self.target_ml % size == 0).then(|| r.scaled(self.target_ml / size))
+        (size > 0 && self.target_ml.is_multiple_of(size)).then(|| r.scaled(self.target_ml / size))
     }
 
     /// The label of the tube that truly holds `pigment`, if any does.
