@@ -394,6 +394,8 @@ impl Dynamics for PaintEnv {
         )
     }
 
+    /// The same text in every configuration: it names the tubes and containers and says
+    /// nothing about their contents, so it is never false and never hints at a perturbation.
     fn initial_observation(&self) -> String {
         format!(
             "There are five tubes, labelled red, yellow, blue, white and black, and two \

@@ -482,7 +482,9 @@ impl Dynamics for StackEnv {
         }
     }
 
-    /// The instance with an empty inventory, as an agent that has not looked assumes it.
+    /// The instance with an empty inventory, as an agent that has not looked assumes it. For a
+    /// `basic` instance (inventory shown) this is not the agent's assumption; the trait gives
+    /// no task here, so callers only use it for perturbed configurations.
     fn unperturbed(instance: &Self::Instance) -> Self::Instance {
         StackInstance {
             inventory: None,
