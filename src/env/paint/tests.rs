@@ -346,6 +346,15 @@ fn targets_mix_pure_and_mixed_colours() {
         .count();
     assert!(pure > 0 && pure < all.len());
     assert!(all.iter().any(|i| i.target_colour == "brown"));
+    let dirty = suite(TaskId::PaintContaminated);
+    let both = dirty
+        .iter()
+        .filter(|i| i.initial.iter().all(|m| !m.is_empty()))
+        .count();
+    assert!(
+        both > 0 && both < dirty.len(),
+        "sometimes both containers: {both}"
+    );
 }
 
 #[test]
