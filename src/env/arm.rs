@@ -58,4 +58,7 @@ impl Dynamics for ArmEnv {
     fn hidden(&self) -> Self::Hidden {
         todo!()
     }
+    fn solve_from(&self) -> Option<Vec<String>> {
+        todo!()
+    }
 }

@@ -16,7 +16,10 @@ pub fn action_pattern(task: TaskId) -> String {
             format!("^(Add {tube} to (A|B)|Clean (A|B)|Check (A|B)|Help)$")
         }
         Family::StackSingle | Family::StackMultiple => {
-            let names: Vec<&str> = super::stack::BlockColour::VOCABULARY.iter().map(|c| c.name()).collect();
+            let names: Vec<&str> = super::stack::BlockColour::VOCABULARY
+                .iter()
+                .map(|c| c.name())
+                .collect();
             let colour = format!("({})", names.join("|"));
             format!(
                 "^(pick up {colour} from (stack [1-4]|inventory)|place {colour} (on stack [1-4]|in inventory)|check|check inventory|help)$"

@@ -221,6 +221,9 @@ pub trait Dynamics: Clone + Send + Sync + fmt::Debug + 'static {
     fn goal_reached(&self) -> bool;
     fn view(&self) -> Self::View;
     fn hidden(&self) -> Self::Hidden;
+    /// A shortest plan from the CURRENT state under this environment's true dynamics (the
+    /// reference agent plans from where it is, under each hypothesis).
+    fn solve_from(&self) -> Option<Vec<String>>;
 }
 
 /// One instance of any family.
@@ -407,6 +410,11 @@ impl Env {
             State::Paint(d) => Hidden::Paint(d.hidden()),
             State::Stack(d) => Hidden::Stack(d.hidden()),
         }
+    }
+
+    /// A shortest plan from the current state under the true dynamics.
+    pub fn solve_from(&self) -> Option<Vec<String>> {
+        each!(&self.state, d => d.solve_from())
     }
 
     /// A plan over the true dynamics of this environment's instance.

@@ -58,4 +58,7 @@ impl Dynamics for NavEnv {
     fn hidden(&self) -> Self::Hidden {
         todo!()
     }
+    fn solve_from(&self) -> Option<Vec<String>> {
+        todo!()
+    }
 }

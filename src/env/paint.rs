@@ -375,6 +375,14 @@ impl Dynamics for PaintEnv {
         plan_for(instance)
     }
 
+    fn solve_from(&self) -> Option<Vec<String>> {
+        // The containers' current contents are all the state there is.
+        plan_for(&PaintInstance {
+            initial: self.contents,
+            ..self.instance.clone()
+        })
+    }
+
     fn domain() -> &'static str {
         domain_text()
     }

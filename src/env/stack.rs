@@ -496,6 +496,40 @@ impl Dynamics for StackEnv {
         solver::optimal_moves(instance).map(|m| plan_text(&m))
     }
 
+    fn solve_from(&self) -> Option<Vec<String>> {
+        let here = StackInstance {
+            stacks: self.stacks.clone(),
+            inventory: self.inventory,
+            targets: self.instance.targets.clone(),
+        };
+        let Some(held) = self.hand else {
+            return Self::solve(self.task, &here);
+        };
+        // A held block goes somewhere first; the best plan tries every place.
+        let mut best: Option<Vec<String>> = None;
+        for k in 0..=self.stacks.len() {
+            let mut next = here.clone();
+            let first = if k == self.stacks.len() {
+                if next.inventory.is_some() {
+                    continue;
+                }
+                next.inventory = Some(held);
+                format!("place {held} in inventory")
+            } else {
+                next.stacks[k].push(held);
+                format!("place {held} on stack {}", k + 1)
+            };
+            if let Some(rest) = Self::solve(self.task, &next) {
+                if best.as_ref().is_none_or(|b| rest.len() + 1 < b.len()) {
+                    let mut plan = vec![first];
+                    plan.extend(rest);
+                    best = Some(plan);
+                }
+            }
+        }
+        best
+    }
+
     fn domain() -> &'static str {
         domain_text()
     }
