@@ -1,8 +1,8 @@
 //! Prompt templates: the built-in set from `prompts/` (embedded at build time), overrides from
 //! a directory, `{placeholder}` validation at load and rendering.
 //!
-//! A placeholder is `{name}` with `name` of lower-case letters, digits and `_`; any other brace
-//! (the JSON examples in prompts) is literal text.
+//! A placeholder is `{name}` with `name` of lower-case letters, digits and `_`; `{{` and `}}`
+//! render as single braces; any other brace (the JSON examples in prompts) is literal text.
 
 mod registry;
 
@@ -44,20 +44,35 @@ pub struct Prompt {
 /// The placeholders a template uses, in order of first appearance.
 pub fn placeholders(text: &str) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
-    for (name, _) in scan(text) {
-        if !out.contains(&name) {
-            out.push(name);
+    for (piece, _) in scan(text) {
+        if let Piece::Placeholder(name) = piece {
+            if !out.contains(&name) {
+                out.push(name);
+            }
         }
     }
     out
 }
 
-/// Every placeholder occurrence: (name, byte range of `{name}`).
-fn scan(text: &str) -> Vec<(String, std::ops::Range<usize>)> {
+/// What the scanner finds in a template.
+enum Piece {
+    /// `{name}`.
+    Placeholder(String),
+    /// `{{` or `}}`, which render as one brace.
+    Escaped(char),
+}
+
+/// Every placeholder and escaped brace, with its byte range.
+fn scan(text: &str) -> Vec<(Piece, std::ops::Range<usize>)> {
     let bytes = text.as_bytes();
     let mut found = Vec::new();
     let mut i = 0;
     while i < bytes.len() {
+        if (bytes[i] == b'{' || bytes[i] == b'}') && bytes.get(i + 1) == Some(&bytes[i]) {
+            found.push((Piece::Escaped(bytes[i] as char), i..i + 2));
+            i += 2;
+            continue;
+        }
         if bytes[i] == b'{' {
             let mut j = i + 1;
             while j < bytes.len()
@@ -67,7 +82,7 @@ fn scan(text: &str) -> Vec<(String, std::ops::Range<usize>)> {
             }
             if j > i + 1 && j < bytes.len() && bytes[j] == b'}' && bytes[i + 1].is_ascii_lowercase()
             {
-                found.push((text[i + 1..j].to_string(), i..j + 1));
+                found.push((Piece::Placeholder(text[i + 1..j].to_string()), i..j + 1));
                 i = j + 1;
                 continue;
             }
@@ -211,15 +226,20 @@ impl PromptSet {
         let text = self.text(name)?;
         let mut out = String::with_capacity(text.len() + 256);
         let mut last = 0;
-        for (p, range) in scan(text) {
-            let Some((_, value)) = vars.iter().find(|(k, _)| *k == p) else {
-                return Err(PromptError::Unfilled {
-                    file: format!("{name}.txt"),
-                    placeholder: p,
-                });
-            };
+        for (piece, range) in scan(text) {
             out.push_str(&text[last..range.start]);
-            out.push_str(value);
+            match piece {
+                Piece::Escaped(c) => out.push(c),
+                Piece::Placeholder(p) => {
+                    let Some((_, value)) = vars.iter().find(|(k, _)| *k == p) else {
+                        return Err(PromptError::Unfilled {
+                            file: format!("{name}.txt"),
+                            placeholder: p,
+                        });
+                    };
+                    out.push_str(value);
+                }
+            }
             last = range.end;
         }
         out.push_str(&text[last..]);
@@ -328,5 +348,25 @@ mod tests {
         assert!(set.is_overridden(spec.name));
         set.reset(spec.name).unwrap();
         assert!(!set.is_overridden(spec.name));
+    }
+}
+
+#[cfg(test)]
+mod escape_tests {
+    use super::*;
+
+    #[test]
+    fn doubled_braces_render_single() {
+        let mut set = PromptSet::builtin();
+        let spec = BUILTIN
+            .iter()
+            .find(|s| s.required.is_empty() && s.optional.is_empty())
+            .unwrap();
+        set.set(spec.name, "f'{{observation}}' and {\"k\": 1}".to_string())
+            .unwrap();
+        assert_eq!(
+            set.render(spec.name, &[]).unwrap().text,
+            "f'{observation}' and {\"k\": 1}"
+        );
     }
 }
