@@ -1,0 +1,113 @@
+//! The arm's solver: the fewest moves from the start pose to a target, through waypoints on a
+//! lattice, over the true (collision-checked) dynamics.
+//!
+//! Where the arm goes depends only on the actual targets, never on the offset, so the waypoint
+//! graph is the same for every instance and is built once.
+
+use super::kinematics::{Pose, inverse_kinematics, path_is_free};
+use nalgebra::Point2;
+use std::sync::OnceLock;
+
+/// Spacing of the intermediate waypoints, in tenths (all of them lie on the 0.1 lattice).
+const WAYPOINT_SPACING_TENTHS: i32 = 2;
+/// Waypoints this close to the edge of the reach are left out: adding and removing an offset
+/// in floating point must not push them out of it.
+const REACH_MARGIN: f64 = 1e-6;
+
+struct Waypoint {
+    at: Point2<f64>,
+    pose: Pose,
+    /// Moves from the start pose.
+    level: u32,
+    parent: Option<usize>,
+}
+
+/// Waypoints in breadth-first order from the start pose (index 0), so levels never decrease.
+struct WaypointGraph {
+    waypoints: Vec<Waypoint>,
+}
+
+fn graph() -> &'static WaypointGraph {
+    static GRAPH: OnceLock<WaypointGraph> = OnceLock::new();
+    GRAPH.get_or_init(build_graph)
+}
+
+/// A collision-free pose for a gripper position safely inside the reach.
+pub fn safe_pose(at: Point2<f64>) -> Option<Pose> {
+    let r = at.coords.norm();
+    let [near, far] = super::kinematics::REACH;
+    if r < near + REACH_MARGIN || r > far - REACH_MARGIN {
+        return None;
+    }
+    inverse_kinematics(at).filter(|p| !p.collides())
+}
+
+fn build_graph() -> WaypointGraph {
+    let lim = 30 / WAYPOINT_SPACING_TENTHS;
+    let mut pending: Vec<(Point2<f64>, Pose)> = Vec::new();
+    for i in -lim..=lim {
+        for j in -lim..=lim {
+            let at = Point2::new(
+                f64::from(i * WAYPOINT_SPACING_TENTHS) / 10.0,
+                f64::from(j * WAYPOINT_SPACING_TENTHS) / 10.0,
+            );
+            if let Some(pose) = safe_pose(at) {
+                pending.push((at, pose));
+            }
+        }
+    }
+    let mut waypoints = vec![Waypoint {
+        at: Pose::START.gripper(),
+        pose: Pose::START,
+        level: 0,
+        parent: None,
+    }];
+    let mut next = 0;
+    while next < waypoints.len() {
+        let (from, level) = (waypoints[next].pose, waypoints[next].level);
+        let mut still_pending = Vec::with_capacity(pending.len());
+        for (at, pose) in pending {
+            if path_is_free(from, pose) {
+                waypoints.push(Waypoint {
+                    at,
+                    pose,
+                    level: level + 1,
+                    parent: Some(next),
+                });
+            } else {
+                still_pending.push((at, pose));
+            }
+        }
+        pending = still_pending;
+        next += 1;
+    }
+    WaypointGraph { waypoints }
+}
+
+/// The gripper positions of a fewest-move route from the start pose to `target` (the last one),
+/// or `None` when no route through the waypoints exists.
+pub fn route(target: Point2<f64>) -> Option<Vec<Point2<f64>>> {
+    let goal = inverse_kinematics(target).filter(|p| !p.collides())?;
+    let g = graph();
+    let last = g
+        .waypoints
+        .iter()
+        .position(|w| path_is_free(w.pose, goal))?;
+    let mut route = vec![target];
+    let mut at = Some(last);
+    while let Some(i) = at {
+        let w = &g.waypoints[i];
+        if w.parent.is_some() {
+            route.push(w.at);
+        }
+        at = w.parent;
+    }
+    route.reverse();
+    Some(route)
+}
+
+/// How many waypoints the graph holds and the most moves any of them needs.
+pub fn graph_stats() -> (usize, u32) {
+    let g = graph();
+    (g.waypoints.len(), g.waypoints.last().map_or(0, |w| w.level))
+}
