@@ -307,3 +307,23 @@ fn generated_target(i: usize) -> [f64; 2] {
             .collect()
     })[i]
 }
+
+#[test]
+fn runs_behind_the_generic_env() {
+    let mut e = env::Env::open(TaskId::ArmPerturbed, 0).unwrap();
+    let Instance::Arm(inst) = e.instance().clone() else {
+        panic!("not an arm instance")
+    };
+    let hidden = serde_json::to_value(e.hidden()).unwrap();
+    assert_eq!(hidden["family"], "arm");
+    assert_eq!(hidden["offset"][0].as_f64(), Some(inst.offset[0]));
+    assert_eq!(e.initial_observation(), START_CHECK);
+    let plan = e.solve().unwrap();
+    assert!(env::plan_succeeds(&mut e, &plan));
+    let view = serde_json::to_value(e.view()).unwrap();
+    assert_eq!(view["family"], "arm");
+    assert!(view["ghost"].is_array());
+    e.reset();
+    assert!(!e.goal_reached());
+    assert_eq!(e.step("Check").observation, START_CHECK);
+}

@@ -285,3 +285,25 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn runs_behind_the_generic_env() {
+    let mut e = env::Env::open(TaskId::NavPerturbed, 0).unwrap();
+    let Instance::Nav(inst) = e.instance().clone() else {
+        panic!("not a nav instance")
+    };
+    let hidden = serde_json::to_value(e.hidden()).unwrap();
+    assert_eq!(hidden["family"], "nav");
+    assert_eq!(hidden["mapping"].as_array().map(Vec::len), Some(4));
+    assert!(
+        e.initial_observation()
+            .contains(&format!("The ball is at {}.", inst.ball))
+    );
+    let plan = e.solve().unwrap();
+    assert!(env::plan_succeeds(&mut e, &plan));
+    let view = serde_json::to_value(e.view()).unwrap();
+    assert_eq!(view["family"], "nav");
+    assert_eq!(view["holding"], true);
+    e.reset();
+    assert!(!e.goal_reached());
+}
