@@ -312,7 +312,9 @@ Actions:
 - Move x y: command the gripper to the point (x, y). Inverse kinematics gives the joint angles, \
 always with the elbow solution whose second joint angle lies between 0 and 180 degrees. The \
 joints then turn from their current angles to the new ones at proportional rates (a straight \
-line in joint space). If either link would pass closer than 0.5 to an obstacle centre on the \
+line in joint space). Angles are measured counter-clockwise and the first link's angle is kept \
+above -180 and at most 180 degrees, so during a move the first link never swings across the \
+negative x axis. If either link would pass closer than 0.5 to an obstacle centre on the \
 way, the move is aborted and the arm stays where it was; a target out of reach is refused.
 - Check: report the positions of 'Joint 0', 'Joint 1' and the gripper.
 - Help: list the actions.

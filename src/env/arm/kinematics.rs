@@ -254,14 +254,15 @@ mod tests {
             }
         }
         let free: Vec<Pose> = poses.into_iter().filter(|p| !p.collides()).collect();
-        let mut blocked = 0;
+        let (mut blocked, mut tested) = (0, 0);
         for (i, a) in free.iter().enumerate().step_by(5) {
             for b in free.iter().skip(i % 3).step_by(4) {
                 let fast = path_is_free(*a, *b);
                 assert_eq!(fast, path_is_free_every_sample(*a, *b), "{a:?} -> {b:?}");
                 blocked += usize::from(!fast);
+                tested += 1;
             }
         }
-        assert!(blocked > 0);
+        assert!(blocked > 0 && blocked < tested, "{blocked} of {tested}");
     }
 }
