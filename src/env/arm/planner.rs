@@ -106,8 +106,3 @@ pub fn route(target: Point2<f64>) -> Option<Vec<Point2<f64>>> {
     Some(route)
 }
 
-/// How many waypoints the graph holds and the most moves any of them needs.
-pub fn graph_stats() -> (usize, u32) {
-    let g = graph();
-    (g.waypoints.len(), g.waypoints.last().map_or(0, |w| w.level))
-}
