@@ -105,4 +105,3 @@ pub fn route(target: Point2<f64>) -> Option<Vec<Point2<f64>>> {
     route.reverse();
     Some(route)
 }
-
