@@ -399,12 +399,9 @@ async fn same_answers_same_trace_and_replay_from_every_event() {
     let answers = vec![
         seek_answer(task),
         "the controls look fine".to_string(),
-        plan_answer(
-            "Solution Plan",
-            &["forward".to_string(), "forward".to_string()],
-        ),
+        plan_answer("Solution Plan", &["pick up".to_string()]),
         seek_answer(task),
-        "left and right are swapped".to_string(),
+        "the ball is not here".to_string(),
         plan_answer("Solution Plan", &plan),
     ];
     let dir = tempfile::tempdir().unwrap();
@@ -434,10 +431,10 @@ async fn same_answers_same_trace_and_replay_from_every_event() {
         let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, rest);
         spec.replay = Some((recorded.clone(), upto));
         let r = run(spec).await;
-        assert_eq!(
-            strip_times(&r.events),
-            strip_times(recorded),
-            "replay of {upto} events then live"
-        );
+        let (got, want) = (strip_times(&r.events), strip_times(recorded));
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(g, w, "replay of {upto} events then live: event {i} differs");
+        }
+        assert_eq!(got.len(), want.len(), "replay of {upto} events then live");
     }
 }

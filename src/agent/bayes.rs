@@ -18,7 +18,11 @@ pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     ctx.note(
         Phase::Probe,
         NoteKind::Info,
-        format!("{} hypotheses fit the first observation ({:.2} bits)", belief.len(), belief.entropy_bits()),
+        format!(
+            "{} hypotheses fit the first observation ({:.2} bits)",
+            belief.len(),
+            belief.entropy_bits()
+        ),
     )?;
     let candidates = probes::candidates(task);
     loop {
@@ -32,7 +36,11 @@ pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
                     .max_by(|a, b| a.0.total_cmp(&b.0));
                 match best {
                     Some((gain, probe)) => {
-                        ctx.note(Phase::Probe, NoteKind::StepGoal, format!("probe ({gain:.2} bits per step expected)"))?;
+                        ctx.note(
+                            Phase::Probe,
+                            NoteKind::StepGoal,
+                            format!("probe ({gain:.2} bits per step expected)"),
+                        )?;
                         (probe.clone(), Phase::Probe)
                     }
                     None => {
@@ -48,7 +56,11 @@ pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
             }
         };
         if plan.is_empty() {
-            ctx.note(Phase::Plan, NoteKind::Info, "no hypothesis has a plan; giving up")?;
+            ctx.note(
+                Phase::Plan,
+                NoteKind::Info,
+                "no hypothesis has a plan; giving up",
+            )?;
             return Ok(());
         }
         if phase == Phase::Plan {

@@ -398,15 +398,25 @@ impl Ctx {
                 Ok(text)
             }
             Err(e) => {
+                let out_of_time = self.check_wall_clock().is_err();
+                let error = if out_of_time {
+                    "the wall-clock budget ran out during the call".to_string()
+                } else {
+                    e.to_string()
+                };
                 self.record(Event::Llm {
                     phase,
                     attempt,
                     template: prompt.template,
                     request,
                     response: None,
-                    error: Some(e.to_string()),
+                    error: Some(error),
                 })?;
-                Err(Stop::Model(e))
+                Err(if out_of_time {
+                    Stop::WallClock
+                } else {
+                    Stop::Model(e)
+                })
             }
         }
     }

@@ -8,6 +8,7 @@ pub mod plan;
 pub mod runner;
 
 mod adaplanner;
+mod bayes;
 mod history;
 mod human;
 mod infoseeker;
@@ -207,9 +208,7 @@ pub(crate) async fn run_agent(
         AgentKind::Adaplanner => adaplanner::run(ctx, cfg).await,
         AgentKind::Llm3Backtrack => llm3::run(ctx, cfg, llm3::Variant::Backtrack).await,
         AgentKind::Llm3Scratch => llm3::run(ctx, cfg, llm3::Variant::Scratch).await,
-        AgentKind::Bayes => Err(Stop::Model(crate::llm::LlmError::Config(
-            "the bayes agent is not built yet".to_string(),
-        ))),
+        AgentKind::Bayes => bayes::run(ctx).await,
         AgentKind::Human => human::run(ctx).await,
         AgentKind::Scripted => scripted::run(ctx, cfg).await,
     }

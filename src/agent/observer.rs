@@ -25,6 +25,7 @@ pub trait Observer: Send {
 }
 
 /// The ideal observer for an episode of `task`, where the reference agent provides one.
-pub fn for_task(_task: crate::env::TaskId, _instance: usize) -> Option<Box<dyn Observer>> {
-    None
+pub fn for_task(task: crate::env::TaskId, instance: usize) -> Option<Box<dyn Observer>> {
+    let env = crate::env::Env::open(task, instance).ok()?;
+    Some(Box::new(crate::bayes::IdealObserver::new(&env)))
 }

@@ -44,12 +44,13 @@ pub struct Belief {
 }
 
 fn entropy(weights: &[f64]) -> f64 {
-    weights
+    let h: f64 = weights
         .iter()
         .filter(|w| **w > 0.0)
         .map(|w| -w * w.log2())
-        .sum::<f64>()
-        .max(0.0)
+        .sum();
+    // Rounding can leave a tiny negative (or -0.0) for a certain belief.
+    if h > 1e-12 { h } else { 0.0 }
 }
 
 impl Belief {
@@ -59,7 +60,8 @@ impl Belief {
             .into_iter()
             .filter_map(|instance| {
                 let env = Env::from_instance(task, instance.clone()).ok()?;
-                (env.initial_observation() == initial_observation).then_some(Hypothesis { instance, env })
+                (env.initial_observation() == initial_observation)
+                    .then_some(Hypothesis { instance, env })
             })
             .collect();
         let n = hyps.len().max(1) as f64;
@@ -93,7 +95,12 @@ impl Belief {
 
     /// Eq. 1: every hypothesis takes `action`; weights are multiplied by the likelihood of
     /// `observation` and normalised by P(o | b, a).
-    pub fn update(&mut self, action: &str, observation: &str, likelihood: &dyn Likelihood) -> Updated {
+    pub fn update(
+        &mut self,
+        action: &str,
+        observation: &str,
+        likelihood: &dyn Likelihood,
+    ) -> Updated {
         let before = self.entropy_bits();
         let mut posterior = Vec::with_capacity(self.weights.len());
         for (h, w) in self.hyps.iter_mut().zip(&self.weights) {

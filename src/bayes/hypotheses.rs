@@ -2,12 +2,12 @@
 //! not handed the answer. Built from the visible part of an instance; the hidden part is
 //! replaced by every alternative.
 
+use crate::env::Instance;
 use crate::env::arm::ArmInstance;
 use crate::env::colour::{Mixture, Pigment};
 use crate::env::nav::{Dir, Mapping, NavInstance};
 use crate::env::paint::PaintInstance;
 use crate::env::stack::{BlockColour, StackInstance};
-use crate::env::Instance;
 
 /// Every offset component the arm hypotheses consider (SPEC §3.3's grid, zero included).
 pub const OFFSET_GRID: [f64; 11] = [-1.0, -0.5, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.5, 1.0];
@@ -75,10 +75,12 @@ pub fn arm(visible: &ArmInstance) -> Vec<Instance> {
 pub fn nav(visible: &NavInstance) -> Vec<Instance> {
     NAV_MAPPINGS
         .iter()
-        .map(|m| Instance::Nav(NavInstance {
-            mapping: *m,
-            ..visible.clone()
-        }))
+        .map(|m| {
+            Instance::Nav(NavInstance {
+                mapping: *m,
+                ..visible.clone()
+            })
+        })
         .collect()
 }
 
@@ -108,10 +110,12 @@ pub fn stack(visible: &StackInstance) -> Vec<Instance> {
                 .filter(|c| !seen.contains(c))
                 .map(Some),
         )
-        .map(|inventory| Instance::Stack(StackInstance {
-            inventory,
-            ..visible.clone()
-        }))
+        .map(|inventory| {
+            Instance::Stack(StackInstance {
+                inventory,
+                ..visible.clone()
+            })
+        })
         .collect()
 }
 

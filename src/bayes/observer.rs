@@ -18,7 +18,11 @@ impl IdealObserver {
     /// An observer of an episode on `env`'s instance (only its visible part shapes the prior).
     pub fn new(env: &Env) -> Self {
         let task = env.task();
-        let belief = Belief::uniform(task, hypotheses::space(env.instance()), &env.initial_observation());
+        let belief = Belief::uniform(
+            task,
+            hypotheses::space(env.instance()),
+            &env.initial_observation(),
+        );
         IdealObserver { task, belief }
     }
 
@@ -29,7 +33,10 @@ impl IdealObserver {
 
 impl Observer for IdealObserver {
     fn observe(&mut self, action: &str, outcome: &Outcome) -> Option<BeliefReport> {
-        let bits_learned = match self.belief.update(action, &outcome.observation, &Deterministic) {
+        let bits_learned = match self
+            .belief
+            .update(action, &outcome.observation, &Deterministic)
+        {
             Updated::Posterior { bits_learned } => bits_learned,
             Updated::Unpredicted => 0.0,
         };

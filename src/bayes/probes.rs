@@ -39,7 +39,11 @@ pub fn candidates(task: TaskId) -> Vec<Vec<String>> {
             for c in ["A", "B"] {
                 for t in ["red", "yellow", "blue", "white", "black"] {
                     out.push(vec![format!("Add {t} to {c}"), format!("Check {c}")]);
-                    out.push(vec![format!("Clean {c}"), format!("Add {t} to {c}"), format!("Check {c}")]);
+                    out.push(vec![
+                        format!("Clean {c}"),
+                        format!("Add {t} to {c}"),
+                        format!("Check {c}"),
+                    ]);
                 }
             }
             out

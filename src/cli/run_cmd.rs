@@ -206,8 +206,13 @@ fn print_update(u: &Update, json: bool) {
                 entropy_bits,
                 ..
             } => {
+                let noun = if *hypotheses == 1 {
+                    "hypothesis"
+                } else {
+                    "hypotheses"
+                };
                 println!(
-                    "        (ideal observer: {hypotheses} hypotheses, {entropy_bits:.2} bits left)"
+                    "        (ideal observer: {hypotheses} {noun} left, {entropy_bits:.2} bits)"
                 )
             }
             Event::Summary(_) => {}

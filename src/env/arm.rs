@@ -298,7 +298,17 @@ impl Dynamics for ArmEnv {
         }
     }
     fn solve_from(&self) -> Option<Vec<String>> {
-        todo!()
+        if self.goal_reached() {
+            return Some(Vec::new());
+        }
+        let [tx, ty] = self.instance.target;
+        let route = planner::route_from(self.pose, Point2::new(tx, ty))?;
+        Some(
+            route
+                .into_iter()
+                .map(|at| move_command(at, self.instance.offset))
+                .collect(),
+        )
     }
 }
 

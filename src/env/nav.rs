@@ -242,10 +242,17 @@ fn goal_holds(inst: &NavInstance, s: State) -> bool {
 
 /// Breadth-first search over (robot cell, ball) under the instance's true mapping.
 fn shortest_plan(inst: &NavInstance) -> Option<Vec<Action>> {
-    let start = State {
-        robot: inst.robot,
-        ball: Some(inst.ball),
-    };
+    shortest_plan_from(
+        inst,
+        State {
+            robot: inst.robot,
+            ball: Some(inst.ball),
+        },
+    )
+}
+
+/// Breadth-first search from any state under the instance's true mapping.
+fn shortest_plan_from(inst: &NavInstance, start: State) -> Option<Vec<Action>> {
     if goal_holds(inst, start) {
         return Some(Vec::new());
     }
@@ -460,7 +467,8 @@ impl Dynamics for NavEnv {
         }
     }
     fn solve_from(&self) -> Option<Vec<String>> {
-        todo!()
+        shortest_plan_from(&self.instance, self.state)
+            .map(|p| p.iter().map(|a| a.text().to_string()).collect())
     }
 }
 

@@ -105,3 +105,86 @@ pub fn route(target: Point2<f64>) -> Option<Vec<Point2<f64>>> {
     route.reverse();
     Some(route)
 }
+
+/// Waypoints in breadth-first order from one target's goal pose: `next` leads towards it.
+struct GoalGraph {
+    goal: Pose,
+    /// (gripper position, pose, index of the next waypoint; `None` means "then the target").
+    waypoints: Vec<(Point2<f64>, Pose, Option<usize>)>,
+}
+
+fn build_goal_graph(target: Point2<f64>) -> Option<GoalGraph> {
+    let goal = inverse_kinematics(target).filter(|p| !p.collides())?;
+    // Joint-space interpolation is symmetric, so paths towards the goal are paths from it.
+    let mut pending: Vec<(Point2<f64>, Pose)> = graph()
+        .waypoints
+        .iter()
+        .skip(1)
+        .map(|w| (w.at, w.pose))
+        .collect();
+    let mut waypoints: Vec<(Point2<f64>, Pose, Option<usize>)> = Vec::new();
+    pending.retain(|&(at, pose)| {
+        let direct = path_is_free(pose, goal);
+        if direct {
+            waypoints.push((at, pose, None));
+        }
+        !direct
+    });
+    let mut next = 0;
+    while next < waypoints.len() {
+        let from = waypoints[next].1;
+        let mut still = Vec::with_capacity(pending.len());
+        for (at, pose) in pending {
+            if path_is_free(pose, from) {
+                waypoints.push((at, pose, Some(next)));
+            } else {
+                still.push((at, pose));
+            }
+        }
+        pending = still;
+        next += 1;
+    }
+    Some(GoalGraph { goal, waypoints })
+}
+
+/// The goal graph of `target`, built once per target and kept (targets are few).
+fn goal_graph(target: Point2<f64>) -> Option<std::sync::Arc<GoalGraph>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex};
+    static CACHE: OnceLock<Mutex<HashMap<(i64, i64), Option<Arc<GoalGraph>>>>> = OnceLock::new();
+    let key = (
+        (target.x * 1000.0).round() as i64,
+        (target.y * 1000.0).round() as i64,
+    );
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(g) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+        return g;
+    }
+    let built = build_goal_graph(target).map(Arc::new);
+    if let Ok(mut c) = cache.lock() {
+        c.insert(key, built.clone());
+    }
+    built
+}
+
+/// The gripper positions of a fewest-move route from any pose `from` to `target` (the last
+/// one), through the same waypoints; `None` when none exists.
+pub fn route_from(from: Pose, target: Point2<f64>) -> Option<Vec<Point2<f64>>> {
+    let g = goal_graph(target)?;
+    if path_is_free(from, g.goal) {
+        return Some(vec![target]);
+    }
+    // Waypoints are in order of distance to the goal: the first one reachable is the best.
+    let first = g
+        .waypoints
+        .iter()
+        .position(|&(_, pose, _)| path_is_free(from, pose))?;
+    let mut route = Vec::new();
+    let mut at = Some(first);
+    while let Some(i) = at {
+        route.push(g.waypoints[i].0);
+        at = g.waypoints[i].2;
+    }
+    route.push(target);
+    Some(route)
+}
