@@ -3,4 +3,5 @@
 pub mod cli;
 pub mod env;
 pub mod llm;
+pub mod store;
 pub mod trace;

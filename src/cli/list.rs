@@ -18,7 +18,8 @@ pub fn run(args: ListArgs) -> anyhow::Result<ExitCode> {
                 println!("{t}");
             }
         }
-        Listing::Agents | Listing::Models => {
+        Listing::Models => return super::list_models::run(args.check),
+        Listing::Agents => {
             anyhow::bail!("listing {:?} is not available yet", args.what)
         }
     }

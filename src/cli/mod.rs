@@ -1,7 +1,10 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
+pub mod ask;
 pub mod env_cmd;
 pub mod list;
+pub mod list_models;
+pub mod model_args;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +26,8 @@ pub enum Command {
     Env(env_cmd::EnvArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Send one request to a model and print its answer: the quickest test of a backend.
+    Ask(ask::AskArgs),
 }
 
 #[derive(Debug, Args)]
@@ -39,6 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Ask(a)) => ask::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
             env_cmd::run(env_cmd::EnvArgs::default_task())

@@ -3,7 +3,19 @@
 //!
 //! Backends live in their own files; `scripted` answers from a list, for tests and demos.
 
+pub mod cached;
+pub mod defaults;
+pub mod gemini;
+pub mod http;
+pub mod openai;
+pub mod price;
+pub mod ratelimit;
+pub mod replay;
 pub mod scripted;
+pub mod secret;
+pub mod spec;
+
+pub use spec::{BackendOptions, from_spec};
 
 use async_trait::async_trait;
 use serde::{Deserialize, Serialize};
@@ -78,7 +90,7 @@ pub struct Usage {
     pub tokens_out: u64,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Response {
     pub text: String,
     pub usage: Usage,
@@ -95,6 +107,10 @@ pub struct Response {
     /// Price in US dollars where known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cost_usd: Option<f64>,
+    /// What went less than right but still produced an answer (e.g. a schema the server could
+    /// not handle, so the answer was requested without it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Failures a user can act on. Messages never contain a key.
@@ -127,6 +143,9 @@ pub enum LlmError {
     Config(String),
     #[error("replay diverged from the recording: {0}")]
     ReplayDiverged(String),
+    /// A replayed call whose recording holds an error instead of a response.
+    #[error("the recorded model call failed: {0}")]
+    Replayed(String),
     #[error("the model call was cancelled")]
     Cancelled,
 }

@@ -77,6 +77,7 @@ impl Llm for ScriptedLlm {
             cached: false,
             retries: 0,
             cost_usd: None,
+            warnings: Vec::new(),
         })
     }
 }

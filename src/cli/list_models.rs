@@ -1,0 +1,118 @@
+//! `infoseeker list models [--check]`: which backends are configured and reachable (keys are
+//! reported present or absent, never shown); `--check` sends each a one-token request.
+
+use crate::llm::http::HttpClient;
+use crate::llm::{BackendOptions, Request, from_spec};
+use anyhow::Context;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+struct Row {
+    spec: String,
+    status: String,
+    /// Whether `--check` should send it a request.
+    usable: bool,
+}
+
+/// The models of the Ollama at `url`, or why there are none.
+async fn ollama_models(url: &str) -> Result<Vec<String>, String> {
+    let http = HttpClient::new(Duration::from_millis(800), Duration::from_millis(1500))
+        .map_err(|e| e.to_string())?;
+    let tags = http
+        .get_json("ollama", &format!("{url}/api/tags"), Duration::from_millis(1500))
+        .await
+        .map_err(|e| e.to_string())?;
+    Ok(tags["models"]
+        .as_array()
+        .map(|ms| {
+            ms.iter()
+                .filter_map(|m| m["name"].as_str().map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default())
+}
+
+async fn rows(opts: &BackendOptions) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let keyed = |spec: &str, var: &str, present: bool| Row {
+        spec: spec.to_string(),
+        status: if present {
+            format!("{var} is set")
+        } else {
+            format!("not configured: set {var}")
+        },
+        usable: present,
+    };
+    rows.push(keyed(
+        "openai:gpt-4o",
+        "OPENAI_API_KEY",
+        opts.openai_key.is_some(),
+    ));
+    rows.push(keyed(
+        "gemini:gemini-2.0-flash",
+        "GEMINI_API_KEY",
+        opts.gemini_key.is_some(),
+    ));
+    let url = opts.ollama_url();
+    match ollama_models(&url).await {
+        Ok(models) if models.is_empty() => rows.push(Row {
+            spec: "ollama:MODEL".into(),
+            status: format!("Ollama answers at {url} but has no models (ollama pull MODEL)"),
+            usable: false,
+        }),
+        Ok(models) => rows.extend(models.into_iter().map(|m| Row {
+            spec: format!("ollama:{m}"),
+            status: format!("served by Ollama at {url}"),
+            usable: true,
+        })),
+        Err(e) => rows.push(Row {
+            spec: "ollama:MODEL".into(),
+            status: format!("no Ollama answering at {url} ({e})"),
+            usable: false,
+        }),
+    }
+    rows.push(Row {
+        spec: "local".into(),
+        status: "the embedded model: provided by src/llm/local, not part of this build yet".into(),
+        usable: false,
+    });
+    rows.push(Row {
+        spec: "openai-compat:URL#MODEL".into(),
+        status: "any OpenAI-compatible server (vLLM, llama-server, LM Studio, OpenRouter)".into(),
+        usable: false,
+    });
+    rows
+}
+
+/// A one-token request to `spec`: latency or the error, in words.
+async fn check(spec: &str, opts: &BackendOptions) -> String {
+    let llm = match from_spec(spec, opts) {
+        Ok(l) => l,
+        Err(e) => return format!("error: {e}"),
+    };
+    let req = Request {
+        max_tokens: Some(1),
+        ..Request::user("Reply with the single word OK.")
+    };
+    let start = Instant::now();
+    match llm.complete(&req, None).await {
+        Ok(r) => format!("ok, answered in {} ms", start.elapsed().as_millis().max(u128::from(r.latency_ms))),
+        Err(e) => format!("error: {e}"),
+    }
+}
+
+pub fn run(do_check: bool) -> anyhow::Result<ExitCode> {
+    let mut opts = BackendOptions::default().with_env();
+    opts.timeout = Duration::from_secs(30);
+    opts.retry.max_retries = 0;
+    let rt = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
+    rt.block_on(async {
+        for row in rows(&opts).await {
+            println!("{:<36} {}", row.spec, row.status);
+            if do_check && row.usable {
+                println!("{:<36} {}", "", check(&row.spec, &opts).await);
+            }
+        }
+    });
+    Ok(ExitCode::SUCCESS)
+}
