@@ -19,7 +19,11 @@ async fn ollama_models(url: &str) -> Result<Vec<String>, String> {
     let http = HttpClient::new(Duration::from_millis(800), Duration::from_millis(1500))
         .map_err(|e| e.to_string())?;
     let tags = http
-        .get_json("ollama", &format!("{url}/api/tags"), Duration::from_millis(1500))
+        .get_json(
+            "ollama",
+            &format!("{url}/api/tags"),
+            Duration::from_millis(1500),
+        )
         .await
         .map_err(|e| e.to_string())?;
     Ok(tags["models"]
@@ -96,7 +100,10 @@ async fn check(spec: &str, opts: &BackendOptions) -> String {
     };
     let start = Instant::now();
     match llm.complete(&req, None).await {
-        Ok(r) => format!("ok, answered in {} ms", start.elapsed().as_millis().max(u128::from(r.latency_ms))),
+        Ok(r) => format!(
+            "ok, answered in {} ms",
+            start.elapsed().as_millis().max(u128::from(r.latency_ms))
+        ),
         Err(e) => format!("error: {e}"),
     }
 }

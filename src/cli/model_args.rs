@@ -69,7 +69,8 @@ impl Default for ModelOptions {
 }
 
 fn seconds(s: f64, what: &str) -> anyhow::Result<Duration> {
-    Duration::try_from_secs_f64(s).map_err(|_| anyhow::anyhow!("{what} must be a positive number of seconds"))
+    Duration::try_from_secs_f64(s)
+        .map_err(|_| anyhow::anyhow!("{what} must be a positive number of seconds"))
 }
 
 impl ModelOptions {

@@ -335,10 +335,18 @@ mod tests {
         assert_eq!(b["systemInstruction"]["parts"][0]["text"], "be brief");
         assert_eq!(b["contents"][1]["role"], "model");
         assert_eq!(b["generationConfig"]["seed"], json!(0x7fff_ffffu64));
-        assert_eq!(b["generationConfig"]["responseMimeType"], "application/json");
-        assert_eq!(b["generationConfig"]["responseJsonSchema"]["type"], "string");
-        assert!(g.body(&req, false)["generationConfig"]
-            .get("responseJsonSchema")
-            .is_none());
+        assert_eq!(
+            b["generationConfig"]["responseMimeType"],
+            "application/json"
+        );
+        assert_eq!(
+            b["generationConfig"]["responseJsonSchema"]["type"],
+            "string"
+        );
+        assert!(
+            g.body(&req, false)["generationConfig"]
+                .get("responseJsonSchema")
+                .is_none()
+        );
     }
 }

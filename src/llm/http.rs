@@ -543,7 +543,10 @@ mod tests {
         let now = SystemTime::UNIX_EPOCH + Duration::from_secs(1_700_000_000);
         assert_eq!(parse_retry_after("7", now), Some(Duration::from_secs(7)));
         let later = httpdate::fmt_http_date(now + Duration::from_secs(30));
-        assert_eq!(parse_retry_after(&later, now), Some(Duration::from_secs(30)));
+        assert_eq!(
+            parse_retry_after(&later, now),
+            Some(Duration::from_secs(30))
+        );
         let earlier = httpdate::fmt_http_date(now - Duration::from_secs(30));
         assert_eq!(parse_retry_after(&earlier, now), Some(Duration::ZERO));
         assert_eq!(parse_retry_after("soon", now), None);
@@ -551,14 +554,19 @@ mod tests {
 
     #[test]
     fn sse_events_split_anywhere_are_reassembled() {
-        let stream = "data: {\"a\":\"é\"}\n\n: comment\n\ndata: line1\ndata: line2\r\n\r\ndata: [DONE]\n\n";
+        let stream =
+            "data: {\"a\":\"é\"}\n\n: comment\n\ndata: line1\ndata: line2\r\n\r\ndata: [DONE]\n\n";
         let bytes = stream.as_bytes();
         for cut in 1..bytes.len() {
             let mut d = SseDecoder::default();
             let mut got = d.push(&bytes[..cut]);
             got.extend(d.push(&bytes[cut..]));
             got.extend(d.finish());
-            assert_eq!(got, ["{\"a\":\"é\"}", "line1\nline2", "[DONE]"], "cut at {cut}");
+            assert_eq!(
+                got,
+                ["{\"a\":\"é\"}", "line1\nline2", "[DONE]"],
+                "cut at {cut}"
+            );
         }
     }
 

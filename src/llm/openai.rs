@@ -217,17 +217,21 @@ impl Llm for OpenAiBackend {
         sink: Option<&TokenSink>,
     ) -> Result<Response, LlmError> {
         let est = estimate(request);
-        let sends_schema =
-            request.schema.is_some() && self.config.dialect != SchemaDialect::None;
-        let mut r = with_retries(&self.retry, &self.config.name, sends_schema, |with_schema| {
-            async move {
+        let sends_schema = request.schema.is_some() && self.config.dialect != SchemaDialect::None;
+        let mut r = with_retries(
+            &self.retry,
+            &self.config.name,
+            sends_schema,
+            |with_schema| async move {
                 self.limiter.acquire(est).await;
                 let r = self.attempt(request, sink, with_schema).await;
-                let used = r.as_ref().map_or(est, |r| r.usage.tokens_in + r.usage.tokens_out);
+                let used = r
+                    .as_ref()
+                    .map_or(est, |r| r.usage.tokens_in + r.usage.tokens_out);
                 self.limiter.settle(est, used).await;
                 r
-            }
-        })
+            },
+        )
         .await?;
         if request.schema.is_some() && self.config.dialect == SchemaDialect::None {
             r.warnings
@@ -239,7 +243,9 @@ impl Llm for OpenAiBackend {
 }
 
 fn number(v: &Value) -> u64 {
-    v.as_u64().or_else(|| v.as_f64().map(|f| f as u64)).unwrap_or(0)
+    v.as_u64()
+        .or_else(|| v.as_f64().map(|f| f as u64))
+        .unwrap_or(0)
 }
 
 fn usage_of(u: &Value) -> Usage {
@@ -280,7 +286,12 @@ fn embedded_error(backend: &str, v: &Value, key: Option<&Secret>) -> Option<LlmE
         .and_then(|c| u16::try_from(c).ok())
         .filter(|c| (400..600).contains(c))
         .unwrap_or(500);
-    Some(classify_status(backend, status, None, &scrub(&v.to_string(), key)))
+    Some(classify_status(
+        backend,
+        status,
+        None,
+        &scrub(&v.to_string(), key),
+    ))
 }
 
 /// A whole (non-streamed) chat completion. Missing fields are tolerated; only a missing
@@ -441,7 +452,10 @@ mod tests {
         assert!(b.get("response_format").is_none() && b.get("stream").is_none());
         let b = backend(SchemaDialect::OpenAi).body(&req, false, false);
         assert!(b.get("response_format").is_none());
-        assert_eq!(backend(SchemaDialect::None).url, "http://127.0.0.1:9/v1/chat/completions");
+        assert_eq!(
+            backend(SchemaDialect::None).url,
+            "http://127.0.0.1:9/v1/chat/completions"
+        );
     }
 
     #[test]

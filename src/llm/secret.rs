@@ -64,7 +64,10 @@ mod tests {
     #[test]
     fn scrub_removes_an_echoed_key() {
         let k = Secret::new("sk-test-hidden-123456");
-        let s = scrub("Incorrect API key provided: sk-test-hidden-123456.", Some(&k));
+        let s = scrub(
+            "Incorrect API key provided: sk-test-hidden-123456.",
+            Some(&k),
+        );
         assert_eq!(s, "Incorrect API key provided: <redacted>.");
         assert_eq!(scrub("no key here", None), "no key here");
     }

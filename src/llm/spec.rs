@@ -69,11 +69,15 @@ impl BackendOptions {
                 .map(|v| v.trim().to_string())
                 .filter(|v| !v.is_empty())
         };
-        self.openai_key = self.openai_key.or_else(|| Secret::from_env("OPENAI_API_KEY"));
+        self.openai_key = self
+            .openai_key
+            .or_else(|| Secret::from_env("OPENAI_API_KEY"));
         self.compat_key = self
             .compat_key
             .or_else(|| Secret::from_env("OPENAI_COMPAT_API_KEY"));
-        self.gemini_key = self.gemini_key.or_else(|| Secret::from_env("GEMINI_API_KEY"));
+        self.gemini_key = self
+            .gemini_key
+            .or_else(|| Secret::from_env("GEMINI_API_KEY"));
         self.openai_base_url = self.openai_base_url.or_else(|| var("OPENAI_BASE_URL"));
         self.gemini_base_url = self.gemini_base_url.or_else(|| var("GEMINI_BASE_URL"));
         self.ollama_host = self.ollama_host.or_else(|| var("OLLAMA_HOST"));
@@ -97,7 +101,9 @@ impl BackendOptions {
 /// A parsed spec.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ModelSpec {
-    OpenAi { model: String },
+    OpenAi {
+        model: String,
+    },
     Compat {
         url: String,
         model: String,
@@ -107,9 +113,15 @@ pub enum ModelSpec {
         model: String,
         dialect: SchemaDialect,
     },
-    Gemini { model: String },
-    Replay { path: String },
-    Scripted { path: String },
+    Gemini {
+        model: String,
+    },
+    Replay {
+        path: String,
+    },
+    Scripted {
+        path: String,
+    },
     Local,
 }
 

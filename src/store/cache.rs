@@ -85,7 +85,8 @@ impl ResponseCache {
         };
         let conn = Connection::open(path).map_err(err)?;
         conn.busy_timeout(Duration::from_secs(10)).map_err(err)?;
-        conn.pragma_update(None, "journal_mode", "WAL").map_err(err)?;
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(err)?;
         conn.pragma_update(None, "synchronous", "NORMAL")
             .map_err(err)?;
         conn.execute(SCHEMA, []).map_err(err)?;
@@ -290,7 +291,9 @@ mod tests {
                     for i in 0..25 {
                         let req = Request::user(format!("{t}-{i}"));
                         let key = cache_key("m", &req);
-                        cache.put(&key, "m", &req, &answer(&req.messages[0].content)).unwrap();
+                        cache
+                            .put(&key, "m", &req, &answer(&req.messages[0].content))
+                            .unwrap();
                     }
                 })
             })
@@ -300,6 +303,9 @@ mod tests {
         }
         assert_eq!(caches[0].len().unwrap(), 200);
         let req = Request::user("5-7");
-        assert_eq!(caches[1].get(&cache_key("m", &req)).unwrap().unwrap().text, "5-7");
+        assert_eq!(
+            caches[1].get(&cache_key("m", &req)).unwrap().unwrap().text,
+            "5-7"
+        );
     }
 }
