@@ -7,6 +7,7 @@ use axum::Router;
 use axum::body::Body;
 use axum::extract::State;
 use axum::http::HeaderMap;
+use futures::StreamExt;
 use infoseeker::llm::cached::CachedLlm;
 use infoseeker::llm::http::RetryPolicy;
 use infoseeker::llm::ratelimit::Limits;
@@ -38,6 +39,8 @@ enum Reply {
     /// An `text/event-stream` body sent in these pieces.
     Sse(Vec<String>),
     Slow(Duration, Box<Reply>),
+    /// An event stream that sends these pieces, then stalls without ending.
+    SseStall(Vec<String>),
 }
 
 fn ok_json(v: Value) -> Reply {
@@ -100,6 +103,18 @@ async fn respond(
                     .into_iter()
                     .map(|p| Ok::<_, std::convert::Infallible>(p.into_bytes())),
             );
+            b.status(200)
+                .header("content-type", "text/event-stream")
+                .body(Body::from_stream(stream))
+                .unwrap()
+        }
+        Reply::SseStall(pieces) => {
+            let stream = futures::stream::iter(
+                pieces
+                    .into_iter()
+                    .map(|p| Ok::<_, std::convert::Infallible>(p.into_bytes())),
+            )
+            .chain(futures::stream::pending());
             b.status(200)
                 .header("content-type", "text/event-stream")
                 .body(Body::from_stream(stream))
@@ -439,6 +454,22 @@ async fn a_slow_server_times_out() {
         .unwrap_err();
     assert!(matches!(e, LlmError::Timeout { .. }), "{e:?}");
     assert_eq!(s.hits().len(), 2);
+}
+
+#[tokio::test]
+async fn a_stream_that_stalls_times_out() {
+    let s = serve(|_, _| Reply::SseStall(sse(&[chunk("thinking", None)], false))).await;
+    let o = BackendOptions {
+        timeout: Duration::from_millis(300),
+        retry: RetryPolicy {
+            max_retries: 0,
+            ..opts().retry
+        },
+        ..opts()
+    };
+    let (r, deltas) = collect_stream(&compat(&s.base, &o), &Request::user("q")).await;
+    assert!(matches!(r, Err(LlmError::Timeout { .. })), "{r:?}");
+    assert_eq!(deltas, ["thinking"]);
 }
 
 #[tokio::test]
@@ -1001,4 +1032,112 @@ async fn ask_talks_to_any_openai_compatible_server_on_loopback() {
     assert_eq!(v["finish_reason"], "stop");
     assert!(v["latency_ms"].is_u64());
     assert_eq!(s.hits()[0].body["messages"][0]["content"], "ping");
+}
+
+#[tokio::test]
+async fn ask_streams_the_answer_to_stdout() {
+    let s = serve(|_, hit| {
+        if hit.body["stream"] == true {
+            Reply::Sse(sse(&[chunk("po", None), chunk("ng", Some("stop"))], true))
+        } else {
+            ok_json(completion("not streamed"))
+        }
+    })
+    .await;
+    let spec = format!("openai-compat:{}/v1#m", s.base);
+    let out = tokio::process::Command::new(env!("CARGO_BIN_EXE_infoseeker"))
+        .args(["ask", "--model", &spec, "--cache", "off", "ping"])
+        .output();
+    let out = bounded(out).await.unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&out.stdout), "pong\n");
+}
+
+#[tokio::test]
+async fn list_models_reports_keys_without_showing_them_and_checks_ollama() {
+    const KEY: &str = "sk-test-PLANTED-list-77aa31";
+    let s = serve(|_, hit| {
+        if hit.uri == "/api/tags" {
+            ok_json(json!({"models": [{"name": "qwen2.5:7b", "size": 1}, {"name": "llama3.2:3b"}]}))
+        } else {
+            ok_json(completion("OK"))
+        }
+    })
+    .await;
+    let out = tokio::process::Command::new(env!("CARGO_BIN_EXE_infoseeker"))
+        .args(["list", "models", "--check"])
+        .env("OLLAMA_HOST", &s.base)
+        // The OpenAI key points at the loopback server too, so --check never leaves the machine.
+        .env("OPENAI_API_KEY", KEY)
+        .env("OPENAI_BASE_URL", format!("{}/v1", s.base))
+        .env_remove("GEMINI_API_KEY")
+        .output();
+    let out = bounded(out).await.unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!stdout.contains(KEY), "{stdout}");
+    assert!(stdout.contains("OPENAI_API_KEY is set"), "{stdout}");
+    assert!(
+        stdout.contains("not configured: set GEMINI_API_KEY"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("ollama:qwen2.5:7b") && stdout.contains("ollama:llama3.2:3b"),
+        "{stdout}"
+    );
+    assert_eq!(stdout.matches("ok, answered in").count(), 3, "{stdout}");
+    let checks: Vec<Hit> = s
+        .hits()
+        .into_iter()
+        .filter(|h| h.uri.ends_with("/chat/completions"))
+        .collect();
+    assert_eq!(checks.len(), 3);
+    for h in &checks {
+        let n = h
+            .body
+            .get("max_tokens")
+            .or(h.body.get("max_completion_tokens"));
+        assert_eq!(n, Some(&json!(1)));
+    }
+}
+
+#[tokio::test]
+async fn dropping_the_call_closes_its_connection() {
+    // A server that never answers and reports when the client hangs up.
+    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let base = format!("http://{}", listener.local_addr().unwrap());
+    let (got_request, request_seen) = tokio::sync::oneshot::channel::<()>();
+    let (hung_up, hang_up_seen) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(async move {
+        let (mut sock, _) = listener.accept().await.unwrap();
+        let mut buf = [0u8; 4096];
+        let _ = sock.read(&mut buf).await.unwrap();
+        let _ = got_request.send(());
+        // Read until the client closes its side.
+        while sock.read(&mut buf).await.map(|n| n > 0).unwrap_or(false) {}
+        let _ = hung_up.send(());
+    });
+    let o = BackendOptions {
+        timeout: Duration::from_secs(60),
+        ..opts()
+    };
+    let llm = compat(&base, &o);
+    // The backend (and its connection pool) stays alive: only the call is dropped.
+    let caller = llm.clone();
+    let call = tokio::spawn(async move { caller.complete(&Request::user("q"), None).await });
+    bounded(request_seen).await.unwrap();
+    call.abort();
+    assert!(call.await.unwrap_err().is_cancelled());
+    bounded(hang_up_seen)
+        .await
+        .expect("the server saw the connection close");
+    drop(llm);
 }

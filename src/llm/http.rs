@@ -422,10 +422,6 @@ pub fn classify_status(
                 }
             }
         }
-        408 => LlmError::Timeout {
-            backend,
-            after: Duration::ZERO,
-        },
         400 | 413 | 422
             if code_field == "context_length_exceeded"
                 || kind == "exceed_context_size_error"

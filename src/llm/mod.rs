@@ -159,7 +159,7 @@ impl LlmError {
                 | LlmError::Timeout { .. }
                 | LlmError::ConnectionClosed { .. }
                 | LlmError::Server {
-                    status: 500..=599,
+                    status: 408 | 500..=599,
                     ..
                 }
         )
