@@ -36,11 +36,12 @@ struct Hit {
 
 enum Reply {
     Json(u16, Vec<(&'static str, String)>, String),
-    /// An `text/event-stream` body sent in these pieces.
-    Sse(Vec<String>),
+    /// An `text/event-stream` body sent in these pieces (split anywhere, even inside a UTF-8
+    /// character).
+    Sse(Vec<Vec<u8>>),
     Slow(Duration, Box<Reply>),
     /// An event stream that sends these pieces, then stalls without ending.
-    SseStall(Vec<String>),
+    SseStall(Vec<Vec<u8>>),
 }
 
 fn ok_json(v: Value) -> Reply {
@@ -98,23 +99,17 @@ async fn respond(
             b.body(Body::from(body)).unwrap()
         }
         Reply::Sse(pieces) => {
-            let stream = futures::stream::iter(
-                pieces
-                    .into_iter()
-                    .map(|p| Ok::<_, std::convert::Infallible>(p.into_bytes())),
-            );
+            let stream =
+                futures::stream::iter(pieces.into_iter().map(Ok::<_, std::convert::Infallible>));
             b.status(200)
                 .header("content-type", "text/event-stream")
                 .body(Body::from_stream(stream))
                 .unwrap()
         }
         Reply::SseStall(pieces) => {
-            let stream = futures::stream::iter(
-                pieces
-                    .into_iter()
-                    .map(|p| Ok::<_, std::convert::Infallible>(p.into_bytes())),
-            )
-            .chain(futures::stream::pending());
+            let stream =
+                futures::stream::iter(pieces.into_iter().map(Ok::<_, std::convert::Infallible>))
+                    .chain(futures::stream::pending());
             b.status(200)
                 .header("content-type", "text/event-stream")
                 .body(Body::from_stream(stream))
@@ -225,19 +220,13 @@ fn completion(text: &str) -> Value {
     })
 }
 
-fn sse(events: &[Value], done: bool) -> Vec<String> {
+fn sse(events: &[Value], done: bool) -> Vec<Vec<u8>> {
     let mut text: String = events.iter().map(|e| format!("data: {e}\n\n")).collect();
     if done {
         text.push_str("data: [DONE]\n\n");
     }
-    // Pieces of 7 bytes, so events arrive split across reads.
-    let bytes = text.into_bytes();
-    bytes
-        .chunks(7)
-        .map(|c| String::from_utf8_lossy(c).into_owned())
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect()
+    // Pieces of 7 bytes, so events (and characters) arrive split across reads.
+    text.into_bytes().chunks(7).map(<[u8]>::to_vec).collect()
 }
 
 fn chunk(delta: &str, finish: Option<&str>) -> Value {
@@ -506,6 +495,18 @@ async fn a_connection_closed_without_an_answer_is_retried_then_reported() {
         .unwrap_err();
     assert!(matches!(e, LlmError::ConnectionClosed { .. }), "{e:?}");
     assert_eq!(seen.lock().unwrap().len(), 3);
+}
+
+#[tokio::test]
+async fn nobody_listening_is_unreachable() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let base = format!("http://{}", listener.local_addr().unwrap());
+    drop(listener);
+    let e = bounded(compat(&base, &opts()).complete(&Request::user("q"), None))
+        .await
+        .unwrap_err();
+    assert!(matches!(e, LlmError::Unreachable { .. }), "{e:?}");
+    assert!(e.is_transient());
 }
 
 #[tokio::test]

@@ -2,7 +2,7 @@
 //! reported present or absent, never shown); `--check` sends each a one-token request.
 
 use crate::llm::http::HttpClient;
-use crate::llm::{BackendOptions, Request, from_spec};
+use crate::llm::{BackendOptions, LlmError, Request, from_spec};
 use anyhow::Context;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -25,7 +25,10 @@ async fn ollama_models(url: &str) -> Result<Vec<String>, String> {
             Duration::from_millis(1500),
         )
         .await
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| match e {
+            LlmError::Unreachable { detail, .. } => detail,
+            other => other.to_string(),
+        })?;
     Ok(tags["models"]
         .as_array()
         .map(|ms| {

@@ -365,14 +365,20 @@ pub fn from_reqwest(
     let connect = e.is_connect();
     let e = e.without_url();
     let mut detail = e.to_string();
+    let mut innermost = detail.clone();
     let mut source = std::error::Error::source(&e);
     while let Some(s) = source {
+        innermost = s.to_string();
         detail.push_str(": ");
-        detail.push_str(&s.to_string());
+        detail.push_str(&innermost);
         source = s.source();
     }
     if connect {
-        detail = format!("could not connect ({detail})");
+        // The innermost cause says it best ("Connection refused", "dns error: ...").
+        return LlmError::Unreachable {
+            backend,
+            detail: scrub(&innermost, key),
+        };
     }
     LlmError::ConnectionClosed {
         backend,

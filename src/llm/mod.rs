@@ -129,6 +129,8 @@ pub enum LlmError {
     Timeout { backend: String, after: Duration },
     #[error("the connection to {backend} closed before a complete answer: {detail}")]
     ConnectionClosed { backend: String, detail: String },
+    #[error("cannot connect to {backend}: {detail} (is the server running and the URL right?)")]
+    Unreachable { backend: String, detail: String },
     #[error("{backend} answered HTTP {status}: {detail}")]
     Server {
         backend: String,
@@ -158,6 +160,7 @@ impl LlmError {
             LlmError::RateLimited { .. }
                 | LlmError::Timeout { .. }
                 | LlmError::ConnectionClosed { .. }
+                | LlmError::Unreachable { .. }
                 | LlmError::Server {
                     status: 408 | 500..=599,
                     ..
