@@ -8,10 +8,12 @@
 //! https://ai.google.dev/gemini-api/docs/structured-output (`responseMimeType:
 //! "application/json"` with `responseJsonSchema`).
 
-use super::http::{HttpClient, RetryPolicy, Streamed, classify_status, excerpt, with_retries};
+use super::failure::classify_status;
+use super::http::{HttpClient, Streamed, excerpt};
 use super::openai::{estimate, f32_exact};
 use super::price::Price;
 use super::ratelimit::RateLimiter;
+use super::retry::{RetryPolicy, with_retries};
 use super::secret::{Secret, scrub};
 use super::{Llm, LlmError, Request, Response, Role, TokenSink, Usage};
 use async_trait::async_trait;

@@ -5,15 +5,18 @@
 
 pub mod cached;
 pub mod defaults;
+pub mod failure;
 pub mod gemini;
 pub mod http;
 pub mod openai;
 pub mod price;
 pub mod ratelimit;
 pub mod replay;
+pub mod retry;
 pub mod scripted;
 pub mod secret;
 pub mod spec;
+pub mod sse;
 
 pub use spec::{BackendOptions, from_spec};
 

@@ -8,9 +8,11 @@
 //! https://platform.openai.com/docs/api-reference/chat-streaming (chunks of `choices[].delta`,
 //! a last chunk with empty `choices` and `usage`, then `data: [DONE]`).
 
-use super::http::{HttpClient, RetryPolicy, Streamed, classify_status, excerpt, with_retries};
+use super::failure::classify_status;
+use super::http::{HttpClient, Streamed, excerpt};
 use super::price::Price;
 use super::ratelimit::{RateLimiter, estimate_tokens};
+use super::retry::{RetryPolicy, with_retries};
 use super::secret::{Secret, scrub};
 use super::{Llm, LlmError, Request, Response, Role, TokenSink, Usage};
 use async_trait::async_trait;

@@ -3,11 +3,12 @@
 //! with the options every HTTP backend takes.
 
 use super::gemini::{self, GeminiBackend};
-use super::http::{HttpClient, RetryPolicy};
+use super::http::HttpClient;
 use super::openai::{OpenAiBackend, OpenAiConfig, SchemaDialect};
 use super::price::price_of;
 use super::ratelimit::{Limits, RateLimiter};
 use super::replay::ReplayLlm;
+use super::retry::RetryPolicy;
 use super::scripted::ScriptedLlm;
 use super::secret::Secret;
 use super::{Llm, LlmError};
