@@ -3,11 +3,8 @@
 //! connections dropped without an answer). Every failure must end in recovery or the right
 //! typed error within a bounded time.
 
-use axum::Router;
-use axum::body::Body;
-use axum::extract::State;
-use axum::http::HeaderMap;
-use futures::StreamExt;
+mod server;
+
 use infoseeker::llm::cached::CachedLlm;
 use infoseeker::llm::ratelimit::Limits;
 use infoseeker::llm::retry::RetryPolicy;
@@ -16,174 +13,12 @@ use infoseeker::llm::{BackendOptions, Llm, LlmError, Message, Request, Response,
 use infoseeker::store::cache::{CacheMode, ResponseCache};
 use infoseeker::trace::{Event, Header, Phase, TraceWriter};
 use serde_json::{Value, json};
+use server::{Hit, Reply, ok_json, raw_server, serve};
 use std::future::Future;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::io::AsyncReadExt;
 use tokio::net::TcpListener;
-
-// ---------------------------------------------------------------- the test servers
-
-#[derive(Clone, Debug)]
-struct Hit {
-    /// Arrival on the server's clock.
-    at: Instant,
-    /// Path and query.
-    uri: String,
-    headers: HeaderMap,
-    body: Value,
-}
-
-enum Reply {
-    Json(u16, Vec<(&'static str, String)>, String),
-    /// An `text/event-stream` body sent in these pieces (split anywhere, even inside a UTF-8
-    /// character).
-    Sse(Vec<Vec<u8>>),
-    Slow(Duration, Box<Reply>),
-    /// An event stream that sends these pieces, then stalls without ending.
-    SseStall(Vec<Vec<u8>>),
-}
-
-fn ok_json(v: Value) -> Reply {
-    Reply::Json(200, vec![], v.to_string())
-}
-
-type Handler = Arc<dyn Fn(usize, &Hit) -> Reply + Send + Sync>;
-
-struct AppState {
-    hits: Arc<Mutex<Vec<Hit>>>,
-    handler: Handler,
-}
-
-struct Server {
-    base: String,
-    hits: Arc<Mutex<Vec<Hit>>>,
-}
-
-impl Server {
-    fn hits(&self) -> Vec<Hit> {
-        self.hits.lock().unwrap().clone()
-    }
-}
-
-async fn respond(
-    State(st): State<Arc<AppState>>,
-    req: axum::extract::Request,
-) -> axum::response::Response {
-    let (parts, body) = req.into_parts();
-    let at = Instant::now();
-    let bytes = axum::body::to_bytes(body, usize::MAX).await.unwrap();
-    let hit = Hit {
-        at,
-        uri: parts.uri.to_string(),
-        headers: parts.headers,
-        body: serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    };
-    let n = {
-        let mut hits = st.hits.lock().unwrap();
-        hits.push(hit.clone());
-        hits.len() - 1
-    };
-    let mut reply = (st.handler)(n, &hit);
-    while let Reply::Slow(d, inner) = reply {
-        tokio::time::sleep(d).await;
-        reply = *inner;
-    }
-    let mut b = axum::response::Response::builder();
-    match reply {
-        Reply::Json(status, headers, body) => {
-            b = b.status(status).header("content-type", "application/json");
-            for (k, v) in headers {
-                b = b.header(k, v);
-            }
-            b.body(Body::from(body)).unwrap()
-        }
-        Reply::Sse(pieces) => {
-            let stream =
-                futures::stream::iter(pieces.into_iter().map(Ok::<_, std::convert::Infallible>));
-            b.status(200)
-                .header("content-type", "text/event-stream")
-                .body(Body::from_stream(stream))
-                .unwrap()
-        }
-        Reply::SseStall(pieces) => {
-            let stream =
-                futures::stream::iter(pieces.into_iter().map(Ok::<_, std::convert::Infallible>))
-                    .chain(futures::stream::pending());
-            b.status(200)
-                .header("content-type", "text/event-stream")
-                .body(Body::from_stream(stream))
-                .unwrap()
-        }
-        Reply::Slow(..) => unreachable!("unwrapped above"),
-    }
-}
-
-async fn serve(handler: impl Fn(usize, &Hit) -> Reply + Send + Sync + 'static) -> Server {
-    let hits = Arc::new(Mutex::new(Vec::new()));
-    let state = Arc::new(AppState {
-        hits: hits.clone(),
-        handler: Arc::new(handler),
-    });
-    let app = Router::new().fallback(respond).with_state(state);
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let base = format!("http://{}", listener.local_addr().unwrap());
-    tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    Server { base, hits }
-}
-
-/// A raw TCP server: reads each request whole, then writes what `answer` returns for its body
-/// and closes, or closes at once when it returns `None`. Returns the base URL and a counter of
-/// requests.
-async fn raw_server(
-    answer: impl Fn(&str) -> Option<Vec<u8>> + Send + Sync + 'static,
-) -> (String, Arc<Mutex<Vec<String>>>) {
-    let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let base = format!("http://{}", listener.local_addr().unwrap());
-    let bodies = Arc::new(Mutex::new(Vec::new()));
-    let answer = Arc::new(answer);
-    let seen = bodies.clone();
-    tokio::spawn(async move {
-        loop {
-            let Ok((mut sock, _)) = listener.accept().await else {
-                return;
-            };
-            let (answer, seen) = (answer.clone(), seen.clone());
-            tokio::spawn(async move {
-                let mut buf = Vec::new();
-                let mut chunk = [0u8; 4096];
-                let body = loop {
-                    let n = sock.read(&mut chunk).await.unwrap_or(0);
-                    if n == 0 {
-                        return;
-                    }
-                    buf.extend_from_slice(&chunk[..n]);
-                    let text = String::from_utf8_lossy(&buf).to_string();
-                    if let Some(end) = text.find("\r\n\r\n") {
-                        let len = text[..end]
-                            .lines()
-                            .find_map(|l| {
-                                let (k, v) = l.split_once(':')?;
-                                k.eq_ignore_ascii_case("content-length")
-                                    .then(|| v.trim().parse::<usize>().ok())?
-                            })
-                            .unwrap_or(0);
-                        if buf.len() >= end + 4 + len {
-                            break text[end + 4..].to_string();
-                        }
-                    }
-                };
-                seen.lock().unwrap().push(body.clone());
-                if let Some(bytes) = answer(&body) {
-                    let _ = sock.write_all(&bytes).await;
-                    let _ = sock.flush().await;
-                }
-                // Dropping the socket closes the connection.
-            });
-        }
-    });
-    (base, bodies)
-}
 
 // ---------------------------------------------------------------- helpers
 
