@@ -391,6 +391,29 @@ mod tests {
         assert!(e.to_string().contains("src/llm/local"), "{e}");
     }
 
+    #[tokio::test]
+    async fn scripted_specs_read_a_json_list_of_answers() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("answers.json");
+        std::fs::write(&path, r#"["Move 2.0 0.0", "Check"]"#).unwrap();
+        let llm = from_spec(
+            &format!("scripted:{}", path.display()),
+            &BackendOptions::default(),
+        )
+        .unwrap();
+        let q = crate::llm::Request::user("q");
+        assert_eq!(llm.complete(&q, None).await.unwrap().text, "Move 2.0 0.0");
+        assert_eq!(llm.complete(&q, None).await.unwrap().text, "Check");
+        std::fs::write(&path, r#"{"not": "a list"}"#).unwrap();
+        let e = from_spec(
+            &format!("scripted:{}", path.display()),
+            &BackendOptions::default(),
+        )
+        .err()
+        .unwrap();
+        assert!(e.to_string().contains("JSON array"), "{e}");
+    }
+
     #[test]
     fn names_never_carry_credentials() {
         let l = from_spec(
