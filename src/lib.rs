@@ -6,4 +6,5 @@ pub mod cli;
 pub mod env;
 pub mod llm;
 pub mod prompt;
+pub mod store;
 pub mod trace;

@@ -1,7 +1,9 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
+pub mod ask;
 pub mod env_cmd;
 pub mod list;
+pub mod list_models;
 pub mod model_args;
 pub mod run_cmd;
 
@@ -27,6 +29,8 @@ pub enum Command {
     Run(run_cmd::RunArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Send one request to a model and print its answer: the quickest test of a backend.
+    Ask(ask::AskArgs),
 }
 
 #[derive(Debug, Args)]
@@ -44,6 +48,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Ask(a)) => ask::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
             env_cmd::run(env_cmd::EnvArgs::default_task())

@@ -234,14 +234,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         spec.limits = args.budget.limits()?;
         spec.prompts = load_prompts(args.prompts.as_ref())?;
         spec.trace_path = args.trace.clone();
+        // Temperature, seed and token limits are filled in by the model wrapper.
         spec.generation = Generation {
-            temperature: args.model.temperature,
-            max_tokens: args.model.max_tokens,
-            seed: args.model.seed,
-            structured: args.model.structured,
+            structured: args.model.wants_structured(),
+            ..Generation::default()
         };
         if agent.needs_model() {
-            spec.llm = Some(args.model.build().await?);
+            spec.llm = Some(args.model.build()?);
         }
         spec.observer = crate::agent::observer::for_task(task, args.instance);
         if agent == AgentKind::Human {
