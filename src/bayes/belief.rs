@@ -36,6 +36,9 @@ pub enum Updated {
     Unpredicted,
 }
 
+/// Hypotheses enumerated when scoring a probe; larger beliefs are subsampled.
+pub const EIG_SAMPLE: usize = 1024;
+
 /// A normalised histogram over hypotheses; hypotheses of zero weight are dropped.
 #[derive(Clone, Debug)]
 pub struct Belief {
@@ -142,9 +145,21 @@ impl Belief {
     }
 
     /// Expected information gain of a probe, in bits. With deterministic dynamics it is the
-    /// entropy of the predicted-answer distribution.
+    /// entropy of the predicted-answer distribution. Beyond [`EIG_SAMPLE`] hypotheses it is
+    /// estimated on an evenly strided subset (deterministic), which is enough to rank probes.
     pub fn expected_information_gain(&self, probe: &[String]) -> f64 {
-        let dist: Vec<f64> = self.predict(probe).into_iter().map(|(_, p)| p).collect();
+        let stride = self.hyps.len().div_ceil(EIG_SAMPLE).max(1);
+        let mut out: Vec<(Vec<String>, f64)> = Vec::new();
+        for (h, w) in self.hypotheses().step_by(stride) {
+            let mut env = h.env.clone();
+            let answers: Vec<String> = probe.iter().map(|a| env.step(a).observation).collect();
+            match out.iter_mut().find(|(a, _)| *a == answers) {
+                Some((_, p)) => *p += w,
+                None => out.push((answers, w)),
+            }
+        }
+        let total: f64 = out.iter().map(|(_, p)| p).sum();
+        let dist: Vec<f64> = out.into_iter().map(|(_, p)| p / total).collect();
         entropy(&dist)
     }
 
