@@ -206,3 +206,127 @@ pub fn update(belief: &Belief, action: &str, observation: &str) -> (Belief, Upda
     let u = b.update(action, observation, &Deterministic);
     (b, u)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bayes::hypotheses;
+    use crate::env::Env;
+
+    fn belief_for(task: TaskId, index: usize) -> (Env, Belief) {
+        let env = Env::open(task, index).unwrap();
+        let b = Belief::uniform(
+            task,
+            hypotheses::space(env.instance()),
+            &env.initial_observation(),
+        );
+        (env, b)
+    }
+
+    fn observe(env: &mut Env, b: &mut Belief, action: &str) -> Updated {
+        let o = env.step(action).observation;
+        b.update(action, &o, &Deterministic)
+    }
+
+    #[test]
+    fn arm_move_then_check_pins_the_offset() {
+        // 121 offsets, uniform: log2(121) bits. `Check` at the start says nothing (every
+        // hypothesis predicts the start pose); after a successful move, `Check` shows where the
+        // gripper really went, which only the true offset predicts.
+        let (mut env, mut b) = belief_for(TaskId::ArmPerturbed, 0);
+        assert_eq!(b.len(), 121);
+        assert!((b.entropy_bits() - 121f64.log2()).abs() < 1e-12);
+        assert_eq!(
+            observe(&mut env, &mut b, "Check"),
+            Updated::Posterior { bits_learned: 0.0 }
+        );
+        observe(&mut env, &mut b, "Move 2.0 0.0");
+        observe(&mut env, &mut b, "Check");
+        assert_eq!(b.len(), 1);
+        assert_eq!(b.entropy_bits(), 0.0);
+        let Instance::Arm(truth) = env.instance() else {
+            panic!()
+        };
+        let Instance::Arm(h) = &b.map().unwrap().instance else {
+            panic!()
+        };
+        assert_eq!(h.offset, truth.offset);
+    }
+
+    #[test]
+    fn nav_one_move_halves_or_better() {
+        // Eight mappings. Driving `right` then `check` shows which way `right` goes: it is one
+        // of four directions, and exactly two of the eight symmetries send `right` each way.
+        let (mut env, mut b) = belief_for(TaskId::NavPerturbed, 0);
+        assert_eq!(b.len(), 8);
+        let gain_check = b.expected_information_gain(&["check".to_string()]);
+        assert_eq!(gain_check, 0.0);
+        let probe = vec!["right".to_string(), "check".to_string()];
+        let expected = b.expected_information_gain(&probe);
+        assert!(expected > 0.0 && expected <= 2.0 + 1e-12, "{expected}");
+        let before = b.len();
+        for a in &probe {
+            observe(&mut env, &mut b, a);
+        }
+        assert!(b.len() < before);
+    }
+
+    #[test]
+    fn paint_checks_reveal_contamination_and_labels() {
+        let (mut env, mut b) = belief_for(TaskId::PaintWronglabel, 0);
+        assert_eq!(b.len(), 120 * 11 * 11);
+        // Checking both containers leaves only the label permutation unknown: 120 hypotheses.
+        observe(&mut env, &mut b, "Check A");
+        observe(&mut env, &mut b, "Check B");
+        assert_eq!(b.len(), 120);
+        // One ml of the "red" tube shows what it holds: 24 permutations remain.
+        observe(&mut env, &mut b, "Add red to A");
+        observe(&mut env, &mut b, "Check A");
+        assert_eq!(b.len(), 24);
+        assert!((b.entropy_bits() - 24f64.log2()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn stack_check_inventory_settles_it_and_basic_is_known_from_the_start() {
+        let (mut env, mut b) = belief_for(TaskId::StackSinglePerturbed, 0);
+        assert!(b.len() >= 2);
+        observe(&mut env, &mut b, "check inventory");
+        assert_eq!(b.len(), 1);
+        // In the basic configuration the first observation shows the inventory.
+        let (_, b) = belief_for(TaskId::StackSingleBasic, 0);
+        assert_eq!(b.len(), 1);
+    }
+
+    #[test]
+    fn an_unpredicted_observation_is_reported_not_divided_by_zero() {
+        let (_, mut b) = belief_for(TaskId::NavBasic, 0);
+        let before = b.entropy_bits();
+        assert_eq!(
+            b.update("check", "You are on the moon.", &Deterministic),
+            Updated::Unpredicted
+        );
+        assert_eq!(b.len(), 8);
+        assert_eq!(b.entropy_bits(), before);
+    }
+
+    /// A noisy likelihood slots in: a wrong prediction keeps a little weight.
+    struct Noisy;
+    impl Likelihood for Noisy {
+        fn p(&self, predicted: &str, observed: &str) -> f64 {
+            if predicted == observed { 0.9 } else { 0.1 }
+        }
+    }
+
+    #[test]
+    fn a_noisy_likelihood_reweights_without_eliminating() {
+        let (mut env, mut b) = belief_for(TaskId::NavPerturbed, 0);
+        let o1 = env.step("right").observation;
+        b.update("right", &o1, &Noisy);
+        let o2 = env.step("check").observation;
+        b.update("check", &o2, &Noisy);
+        assert_eq!(b.len(), 8, "nothing is eliminated");
+        assert!(b.entropy_bits() < 3.0);
+        let total: f64 = b.hypotheses().map(|(_, w)| w).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+    }
+}

@@ -2,6 +2,7 @@
 //! by Bayes' rule, probes scored by expected information gain, and the ideal observer.
 
 pub mod belief;
+pub mod figures;
 pub mod hypotheses;
 pub mod observer;
 pub mod probes;

@@ -5,6 +5,7 @@ pub mod env_cmd;
 pub mod list;
 pub mod list_models;
 pub mod model_args;
+pub mod reference_cmd;
 pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
@@ -27,6 +28,8 @@ pub enum Command {
     Env(env_cmd::EnvArgs),
     /// Run one episode of one agent.
     Run(run_cmd::RunArgs),
+    /// The reference agent's steps and bits per configuration (a Markdown table).
+    Reference(reference_cmd::ReferenceArgs),
     /// List tasks, agents or models.
     List(ListArgs),
     /// Send one request to a model and print its answer: the quickest test of a backend.
@@ -47,6 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),
+        Some(Command::Reference(a)) => reference_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
         Some(Command::Ask(a)) => ask::run(a),
         None => {
