@@ -1,5 +1,6 @@
 //! infoseeker: LLM agents that seek information before they plan, the benchmark they are
 //! measured on, the models they call, the playground that shows them and the evaluator.
+pub mod agent;
 pub mod cli;
 pub mod env;
 pub mod llm;

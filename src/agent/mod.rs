@@ -1,0 +1,2 @@
+//! The agents and what they share; `sandbox` runs the Python that the AdaPlanner baseline writes.
+pub mod sandbox;
