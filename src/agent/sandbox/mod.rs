@@ -28,19 +28,20 @@ use meter::{Meter, Trip, TripFlag};
 pub struct Limits {
     /// Bytecode instructions the interpreter may execute.
     pub max_steps: u64,
-    /// Heap bytes the code may hold, as Monty estimates them (its estimate of small objects
-    /// runs low, so the real footprint can be a few times this).
+    /// Heap bytes the code may hold, as Monty estimates them. The estimate of small objects runs
+    /// low: a heap of many small lists filling a 32 MiB budget measured about 160 MB resident.
     pub max_memory_bytes: usize,
     /// Execution time the interpreter may use.
     pub max_wall: Duration,
 }
 
 impl Default for Limits {
-    /// Generous for a solution of a few dozen actions; a runaway loop stops within a second.
+    /// Generous for a solution of a few dozen actions; a runaway loop stops within a second
+    /// (5 million instructions took 0.35 s here) and a runaway heap at some tens of megabytes.
     fn default() -> Self {
         Self {
             max_steps: 5_000_000,
-            max_memory_bytes: 32 << 20,
+            max_memory_bytes: 8 << 20,
             max_wall: Duration::from_secs(1),
         }
     }
@@ -280,7 +281,15 @@ impl Run {
 
     /// Turns an exception that ended the run into the error reported to the agent.
     fn classify(&self, error: &MontyException) -> CodeError {
-        let line = error.traceback().last().map(|frame| frame.start.line);
+        // An error past the solution's last line (an unclosed bracket) is put on that line,
+        // so that no line of the driver added below the solution is ever named.
+        let last_line = u32::try_from(self.code.lines().count())
+            .unwrap_or(u32::MAX)
+            .max(1);
+        let line = error
+            .traceback()
+            .last()
+            .map(|frame| frame.start.line.min(last_line));
         let at_line = |text: String| match line {
             Some(line) => format!("line {line}: {text}"),
             None => text,

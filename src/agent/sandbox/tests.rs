@@ -208,6 +208,11 @@ fn syntax_errors_name_their_line() {
         panic!("not a syntax error: {error:?}")
     };
     assert!(message.starts_with("line 3:"), "{message}");
+    let error = failure("def solution(agent, start_from=1):\n    agent.move(1.0,\n");
+    let CodeError::Syntax(message) = error else {
+        panic!("not a syntax error: {error:?}")
+    };
+    assert!(message.starts_with("line 2:"), "{message}");
 }
 
 #[test]
