@@ -438,3 +438,96 @@ async fn same_answers_same_trace_and_replay_from_every_event() {
         assert_eq!(got.len(), want.len(), "replay of {upto} events then live");
     }
 }
+
+/// The Python call for one action of the solution plan (the API of prompts/adaplanner/api_*).
+fn python_call(action: &str) -> String {
+    let w: Vec<&str> = action.split_whitespace().collect();
+    let q = |s: &str| format!("\"{s}\"");
+    match w.as_slice() {
+        ["Move", x, y] => format!("agent.move({x}, {y})"),
+        ["Add", t, "to", c] => format!("agent.add({}, {})", q(t), q(c)),
+        ["Clean", c] => format!("agent.clean({})", q(c)),
+        ["pick", "up"] => "agent.pick_up()".to_string(),
+        ["pick", "up", c, "from", "stack", n] => format!("agent.pick_up({}, {n})", q(c)),
+        ["pick", "up", c, "from", "inventory"] => format!("agent.pick_up({}, \"inventory\")", q(c)),
+        ["place", c, "on", "stack", n] => format!("agent.place({}, {n})", q(c)),
+        ["place", c, "in", "inventory"] => format!("agent.place({}, \"inventory\")", q(c)),
+        [dir] => format!("agent.{dir}()"),
+        _ => panic!("no Python call for {action}"),
+    }
+}
+
+fn probe_call(task: TaskId) -> &'static str {
+    match task.family() {
+        infoseeker::env::Family::Arm => "agent.check()",
+        infoseeker::env::Family::Nav => "agent.check()",
+        infoseeker::env::Family::Paint => "agent.check(\"A\")",
+        _ => "agent.check_inventory()",
+    }
+}
+
+#[tokio::test]
+async fn adaplanner_refines_from_the_failed_step_on_every_family() {
+    for task in TASKS {
+        let plan = solution(task, 0);
+        let first = format!(
+            "```python\ndef solution(agent, start_from=1):\n    if start_from <= 1:\n        # [Step 1] look\n        observation = {}\n    if start_from <= 2:\n        # [Step 2] a wrong expectation\n        assert False, f'ERROR in [Step 2]: not what I expected'\n```",
+            probe_call(task)
+        );
+        let body: String = plan
+            .iter()
+            .map(|a| format!("        {}\n", python_call(a)))
+            .collect();
+        let second = format!(
+            "def solution(agent, start_from=1):\n    if start_from <= 1:\n        # [Step 1] look\n        observation = {}\n    if start_from <= 2:\n        # [Step 2] do it\n{body}",
+            probe_call(task)
+        );
+        let (spec, llm) = spec_with(task, AgentKind::Adaplanner, vec![first, second]);
+        let r = run(spec).await;
+        assert!(r.summary.success, "{task}: {:?}", r.summary);
+        assert_eq!(r.summary.attempts, 2);
+        // Step 1 ran once: the second run resumed at step 2, without a reset.
+        assert_eq!(r.summary.steps as usize, 1 + plan.len(), "{task}");
+        assert!(!r.events.iter().any(|e| matches!(e, Event::Reset { .. })));
+        let fix = &llm.requests()[1].messages[0].content;
+        assert!(
+            fix.contains("not what I expected"),
+            "the error goes back to the model"
+        );
+    }
+}
+
+#[tokio::test]
+async fn adaplanner_sandbox_stops_hostile_code_and_the_episode_goes_on() {
+    let task = TaskId::ArmBasic;
+    let plan = solution(task, 0);
+    let body: String = plan
+        .iter()
+        .map(|a| format!("    {}\n", python_call(a)))
+        .collect();
+    let answers = vec![
+        "def solution(agent, start_from=1):\n    open('/etc/passwd').read()\n".to_string(),
+        "def solution(agent, start_from=1):\n    import socket\n    socket.socket()\n".to_string(),
+        "def solution(agent, start_from=1):\n    while True:\n        pass\n".to_string(),
+        "def solution(agent, start_from=1):\n    x = [0] * 10**9\n".to_string(),
+        "I cannot write code.".to_string(),
+        format!("def solution(agent, start_from=1):\n{body}"),
+    ];
+    let (spec, _) = spec_with(task, AgentKind::Adaplanner, answers);
+    let r = run(spec).await;
+    assert!(r.summary.success, "{:?}", r.summary);
+    assert_eq!(r.summary.attempts, 6);
+    let errors: Vec<String> = r
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Note {
+                kind: NoteKind::CodeError | NoteKind::ParseError,
+                text,
+                ..
+            } => Some(text.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(errors.len(), 5, "{errors:#?}");
+}

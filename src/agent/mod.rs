@@ -6,6 +6,7 @@ pub mod ctx;
 pub mod observer;
 pub mod plan;
 pub mod runner;
+pub mod sandbox;
 
 mod adaplanner;
 mod bayes;
