@@ -1,8 +1,10 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
+pub mod bench_cmd;
 pub mod env_cmd;
 pub mod list;
 pub mod model_args;
+pub mod report_cmd;
 pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
@@ -27,6 +29,10 @@ pub enum Command {
     Run(run_cmd::RunArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Run many episodes into the results store (resumable, sharded, concurrent).
+    Bench(bench_cmd::BenchArgs),
+    /// Tables and curves from one or more results stores.
+    Report(report_cmd::ReportArgs),
 }
 
 #[derive(Debug, Args)]
@@ -44,6 +50,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Bench(a)) => bench_cmd::run(a),
+        Some(Command::Report(a)) => report_cmd::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
             env_cmd::run(env_cmd::EnvArgs::default_task())

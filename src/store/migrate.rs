@@ -1,0 +1,184 @@
+//! Opening the store file (WAL, durable commits) and its schema migrations, counted by
+//! `PRAGMA user_version`: migration n brings the file from version n to n + 1.
+
+use rusqlite::Connection;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("cannot open the store {path}: {source}")]
+    Open {
+        path: PathBuf,
+        source: rusqlite::Error,
+    },
+    #[error("the store {path} has schema version {found}, newer than this program's {known}")]
+    TooNew {
+        path: PathBuf,
+        found: u32,
+        known: u32,
+    },
+    #[error("store: {0}")]
+    Sql(#[from] rusqlite::Error),
+    #[error("store: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("the store's writer has stopped: {0}")]
+    WriterGone(String),
+}
+
+/// Every migration of the file, in order. Never edit one that has shipped: append.
+const MIGRATIONS: &[&str] = &[
+    // 0 -> 1: runs and episodes.
+    "CREATE TABLE IF NOT EXISTS runs (
+        id INTEGER PRIMARY KEY,
+        created TEXT NOT NULL,
+        command_line TEXT NOT NULL,
+        suite TEXT NOT NULL,
+        program_version TEXT NOT NULL,
+        shard TEXT
+    );
+    CREATE TABLE IF NOT EXISTS episodes (
+        id INTEGER PRIMARY KEY,
+        episode_key TEXT NOT NULL UNIQUE,
+        run_id INTEGER NOT NULL REFERENCES runs(id),
+        suite TEXT NOT NULL,
+        task TEXT NOT NULL,
+        instance INTEGER NOT NULL,
+        agent TEXT NOT NULL,
+        agent_config TEXT NOT NULL,
+        model TEXT NOT NULL,
+        repeat INTEGER NOT NULL,
+        seed INTEGER,
+        max_steps INTEGER NOT NULL,
+        max_attempts INTEGER NOT NULL,
+        wall_clock_ms INTEGER,
+        generation TEXT NOT NULL,
+        prompts TEXT NOT NULL,
+        status TEXT NOT NULL,
+        success INTEGER,
+        steps INTEGER,
+        attempts INTEGER,
+        llm_calls INTEGER,
+        tokens_in INTEGER,
+        tokens_out INTEGER,
+        cost_usd REAL,
+        wall_ms INTEGER,
+        stop TEXT,
+        success_step INTEGER,
+        success_attempt INTEGER,
+        bits_per_step REAL,
+        failure TEXT,
+        error TEXT,
+        trace_path TEXT,
+        finished_at TEXT NOT NULL
+    );
+    CREATE INDEX IF NOT EXISTS episodes_by_cell ON episodes(agent, model, task);",
+];
+
+/// The schema version this program writes.
+pub fn schema_version() -> u32 {
+    MIGRATIONS.len() as u32
+}
+
+/// Opens (creating if needed) the store at `path` for writing, migrated to the current schema.
+pub fn open(path: &Path) -> Result<Connection, StoreError> {
+    let err = |source| StoreError::Open {
+        path: path.to_path_buf(),
+        source,
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    let conn = Connection::open(path).map_err(err)?;
+    conn.busy_timeout(std::time::Duration::from_secs(10))
+        .map_err(err)?;
+    // WAL: readers (report, sqlite3, pandas) never block the writer. FULL: a commit survives
+    // a power cut as well as a killed process.
+    conn.pragma_update(None, "journal_mode", "WAL")
+        .map_err(err)?;
+    conn.pragma_update(None, "synchronous", "FULL")
+        .map_err(err)?;
+    conn.pragma_update(None, "foreign_keys", "ON")
+        .map_err(err)?;
+    migrate(&conn, path)?;
+    Ok(conn)
+}
+
+/// Opens an existing store for reading only (migrations are not applied).
+pub fn open_read_only(path: &Path) -> Result<Connection, StoreError> {
+    let conn = Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+        .map_err(|source| StoreError::Open {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let found: u32 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
+    if found > schema_version() {
+        return Err(StoreError::TooNew {
+            path: path.to_path_buf(),
+            found,
+            known: schema_version(),
+        });
+    }
+    Ok(conn)
+}
+
+/// Applies the missing migrations, each in its own transaction with its version bump.
+fn migrate(conn: &Connection, path: &Path) -> Result<(), StoreError> {
+    let found: u32 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
+    let known = schema_version();
+    if found > known {
+        return Err(StoreError::TooNew {
+            path: path.to_path_buf(),
+            found,
+            known,
+        });
+    }
+    for (n, sql) in MIGRATIONS.iter().enumerate().skip(found as usize) {
+        let tx = conn.unchecked_transaction()?;
+        tx.execute_batch(sql)?;
+        tx.pragma_update(None, "user_version", n as u32 + 1)?;
+        tx.commit()?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_new_file_is_migrated_to_the_current_version_in_wal_mode() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.db");
+        let conn = open(&path).unwrap();
+        let v: u32 = conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))
+            .unwrap();
+        assert_eq!(v, schema_version());
+        let mode: String = conn
+            .pragma_query_value(None, "journal_mode", |r| r.get(0))
+            .unwrap();
+        assert_eq!(mode, "wal");
+        drop(conn);
+        // Reopening applies nothing twice.
+        let again = open(&path).unwrap();
+        let n: i64 = again
+            .query_row("SELECT count(*) FROM episodes", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(n, 0);
+    }
+
+    #[test]
+    fn a_file_from_a_newer_program_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.db");
+        let conn = open(&path).unwrap();
+        conn.pragma_update(None, "user_version", schema_version() + 1)
+            .unwrap();
+        drop(conn);
+        assert!(matches!(open(&path), Err(StoreError::TooNew { .. })));
+        assert!(matches!(
+            open_read_only(&path),
+            Err(StoreError::TooNew { .. })
+        ));
+    }
+}
