@@ -16,6 +16,9 @@ pub struct EpisodeSetup {
     /// One backend per `--model` spec, shared by all episodes of that model.
     pub models: BTreeMap<String, Arc<dyn Llm>>,
     pub prompts: PromptSet,
+    /// Run the ideal observer beside each agent (bits per step, failure categories). It costs
+    /// a belief update per step, which for some families outweighs the agent itself.
+    pub observer: bool,
 }
 
 /// The spec of the episode `key`, its trace written to `trace`.
@@ -43,7 +46,9 @@ pub fn episode_spec(
     if key.agent.needs_model() {
         spec.llm = setup.models.get(&key.model).cloned();
     }
-    spec.observer = crate::agent::observer::for_task(key.task, key.instance);
+    if setup.observer {
+        spec.observer = crate::agent::observer::for_task(key.task, key.instance);
+    }
     spec
 }
 

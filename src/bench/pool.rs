@@ -141,7 +141,27 @@ pub async fn run_bench(
         if running.is_empty() {
             break;
         }
+        // Interrupts first: an episode that ends after a Ctrl-C never lets another one start.
         tokio::select! {
+            biased;
+            changed = interrupts.changed(), if signals_open => {
+                if changed.is_err() {
+                    signals_open = false;
+                    continue;
+                }
+                let n = *interrupts.borrow_and_update();
+                if n >= 2 {
+                    pb.println("Second interrupt: abandoning the running episodes (a rerun runs them again)");
+                    stopping = true;
+                    running.abort_all();
+                } else if n == 1 && !stopping {
+                    pb.println(format!(
+                        "Interrupted: starting no new episodes, waiting for the {} running (Ctrl-C again to abandon them)",
+                        running.len()
+                    ));
+                    stopping = true;
+                }
+            }
             joined = running.join_next_with_id() => {
                 let Some(joined) = joined else { continue };
                 let row = match joined {
@@ -203,24 +223,6 @@ pub async fn run_bench(
                     write_failed = true;
                     stopping = true;
                     running.abort_all();
-                }
-            }
-            changed = interrupts.changed(), if signals_open => {
-                if changed.is_err() {
-                    signals_open = false;
-                    continue;
-                }
-                let n = *interrupts.borrow_and_update();
-                if n >= 2 {
-                    pb.println("Second interrupt: abandoning the running episodes (a rerun runs them again)");
-                    stopping = true;
-                    running.abort_all();
-                } else if n == 1 && !stopping {
-                    pb.println(format!(
-                        "Interrupted: starting no new episodes, waiting for the {} running (Ctrl-C again to abandon them)",
-                        running.len()
-                    ));
-                    stopping = true;
                 }
             }
         }

@@ -414,7 +414,7 @@ impl Report {
         );
         let _ = writeln!(
             out,
-            "## Success versus planning attempts\n\n```text\n{}```",
+            "## Success versus planning attempts\n\n```text\n{}```\n",
             line_chart(
                 "success rate",
                 "planning attempts",

@@ -50,6 +50,9 @@ pub struct BenchArgs {
     /// Write no traces.
     #[arg(long, conflicts_with = "traces")]
     pub no_traces: bool,
+    /// Skip the ideal observer (no bits per step, no failure categories; much less CPU).
+    #[arg(long)]
+    pub no_observer: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -194,6 +197,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         let exec = standard(Arc::new(EpisodeSetup {
             models: backends,
             prompts,
+            observer: !args.no_observer,
         }));
         let conn = crate::store::migrate::open(&args.db)?;
         let (tx, rx) = tokio::sync::watch::channel(0u32);
