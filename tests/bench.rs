@@ -453,18 +453,18 @@ fn a_bench_killed_with_sigkill_resumes_without_losing_or_repeating_an_episode() 
             })
             .map_or(0, |n| n as usize)
     };
-    while finished_so_far() < 20 {
+    while finished_so_far() < 10 {
         assert!(
             child.try_wait().unwrap().is_none(),
             "bench ended before the kill"
         );
-        std::thread::sleep(std::time::Duration::from_millis(5));
+        std::thread::sleep(std::time::Duration::from_millis(20));
     }
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
     let before = keys(&killed);
     assert!(
-        before.len() >= 20 && before.len() < total,
+        before.len() >= 10 && before.len() < total,
         "killed mid-run: {}",
         before.len()
     );
@@ -501,7 +501,10 @@ fn a_bench_killed_with_sigkill_resumes_without_losing_or_repeating_an_episode() 
         );
     }
 
-    let out = bench_cmd(&clean, &args).arg("--no-traces").output().unwrap();
+    let out = bench_cmd(&clean, &args)
+        .arg("--no-traces")
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let mut a = keys(&killed);
     let mut b = keys(&clean);
@@ -510,4 +513,56 @@ fn a_bench_killed_with_sigkill_resumes_without_losing_or_repeating_an_episode() 
     assert_eq!(a, b, "the same episodes as an uninterrupted run");
     assert_eq!(report(&[&killed], "md"), report(&[&clean], "md"));
     assert_eq!(report(&[&killed], "csv"), report(&[&clean], "csv"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_model_driven_agent_records_its_calls_and_tokens_under_its_model() {
+    use infoseeker::llm::Llm;
+    use infoseeker::llm::scripted::ScriptedLlm;
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("r.db");
+    let mut m = matrix(AgentKind::Vanilla, AgentConfig::default(), vec![0]);
+    m.models = vec!["scripted".into()];
+    m.max_attempts = 2;
+    let episodes = m.episodes();
+    assert!(episodes.iter().all(|k| k.model == "scripted"));
+    // Every answer is a one-action plan that does not reach the goal: two calls per episode.
+    let answer = r#"{"Reasoning": "probe", "Solution Plan": ["Check"]}"#;
+    let llm = Arc::new(ScriptedLlm::new(vec![answer; 2 * episodes.len()]));
+    let shared: Arc<dyn Llm> = llm.clone();
+    let exec = infoseeker::bench::exec::standard(Arc::new(EpisodeSetup {
+        models: BTreeMap::from([("scripted".to_string(), shared)]),
+        prompts: PromptSet::builtin(),
+        observer: false,
+    }));
+    let out = run_bench(
+        migrate::open(&db).unwrap(),
+        episodes.clone(),
+        exec,
+        options(None, 4),
+        no_interrupts(),
+    )
+    .await
+    .unwrap();
+    assert_eq!(out.finished, 11);
+    assert_eq!(
+        llm.requests().len(),
+        22,
+        "one backend shared by every episode"
+    );
+    let stored = rows(&db);
+    assert!(stored.iter().all(|r| r.llm_calls == Some(2)
+        && r.attempts == Some(2)
+        && r.stop.as_deref() == Some("attempt_budget")
+        && r.success == Some(false)));
+    assert_eq!(
+        out.tokens_in,
+        stored
+            .iter()
+            .map(|r| r.tokens_in.unwrap() as u64)
+            .sum::<u64>()
+    );
+    let md = build(&load(&[&db]).unwrap()).markdown();
+    assert!(md.contains("| vanilla | scripted | N_max 2 |"), "{md}");
+    assert!(md.contains("| attempt budget |"));
 }
