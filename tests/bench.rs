@@ -70,7 +70,7 @@ fn oracle_executor(observer: bool) -> Executor {
     Arc::new(
         move |key: EpisodeKey, trace: Option<PathBuf>| -> EpisodeFuture {
             let mut spec = episode_spec(&setup, &key, trace);
-            if key.agent == AgentKind::Scripted && key.instance % 2 == 0 {
+            if key.agent == AgentKind::Scripted && key.instance.is_multiple_of(2) {
                 spec.config.script = Env::open(key.task, key.instance)
                     .unwrap()
                     .solve()

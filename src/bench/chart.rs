@@ -94,7 +94,7 @@ mod tests {
             label: "agent".into(),
             points: vec![(0.0, 0.0), (5.0, 0.5), (10.0, 1.0)],
         };
-        let chart = line_chart("t", "steps", &[s.clone()], 20, 5);
+        let chart = line_chart("t", "steps", std::slice::from_ref(&s), 20, 5);
         let lines: Vec<&str> = chart.lines().collect();
         assert_eq!(lines[0], "t");
         // Top row (100%) holds the marker only at the right end; bottom row at the left.

@@ -256,9 +256,9 @@ pub(crate) mod tests {
 
     fn store() -> (tempfile::TempDir, Connection) {
         let dir = tempfile::tempdir().unwrap();
-        let mut conn = migrate::open(&dir.path().join("r.db")).unwrap();
+        let conn = migrate::open(&dir.path().join("r.db")).unwrap();
         insert_run(
-            &mut conn,
+            &conn,
             &RunInfo {
                 created: "now".into(),
                 command_line: "bench".into(),
