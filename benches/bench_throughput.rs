@@ -1,7 +1,9 @@
 //! Throughput of the evaluator's pool against a model with a fixed 200 ms latency: episodes
 //! per second at concurrency C, compared with the ideal C ÷ (model time per episode).
 //!
-//! `cargo bench --bench bench_throughput [-- --concurrency 32 --episodes 352 --latency-ms 200]`
+//! `cargo bench --bench bench_throughput [-- --concurrency 32 --episodes 352 --latency-ms 200
+//! --in-process]`: by default the model is a loopback OpenAI-compatible HTTP server (axum)
+//! reached through the real `openai-compat:` backend; `--in-process` sleeps inside the process.
 
 use async_trait::async_trait;
 use infoseeker::agent::{AgentConfig, AgentKind};
@@ -41,6 +43,7 @@ impl Llm for FixedLatency {
             cached: false,
             retries: 0,
             cost_usd: None,
+            warnings: Vec::new(),
         })
     }
 }
@@ -54,6 +57,31 @@ fn arg(name: &str, default: u64) -> u64 {
         .unwrap_or(default)
 }
 
+/// An OpenAI-compatible chat server on loopback that answers every completion after
+/// `latency` with the same one-action plan. Returns its base URL.
+async fn loopback_server(latency: Duration) -> String {
+    use axum::routing::post;
+    let app = axum::Router::new().route(
+        "/v1/chat/completions",
+        post(move || async move {
+            tokio::time::sleep(latency).await;
+            axum::Json(serde_json::json!({
+                "id": "chatcmpl-bench", "object": "chat.completion",
+                "choices": [{"index": 0, "finish_reason": "stop", "message": {
+                    "role": "assistant",
+                    "content": r#"{"Reasoning": "probe", "Solution Plan": ["Check"]}"#}}],
+                "usage": {"prompt_tokens": 400, "completion_tokens": 20, "total_tokens": 420}
+            }))
+        }),
+    );
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("a loopback port");
+    let addr = listener.local_addr().expect("its address");
+    tokio::spawn(async move { axum::serve(listener, app).await });
+    format!("http://{addr}/v1")
+}
+
 fn main() {
     let concurrency = arg("--concurrency", 32) as usize;
     let episodes_wanted = arg("--episodes", 352) as usize;
@@ -63,7 +91,19 @@ fn main() {
     runtime.block_on(async move {
         let dir = tempfile::tempdir().expect("a temporary directory");
         let db = dir.path().join("bench.db");
-        let model = "loopback".to_string();
+        let in_process = std::env::args().any(|a| a == "--in-process");
+        let (model, llm): (String, Arc<dyn Llm>) = if in_process {
+            ("loopback".to_string(), Arc::new(FixedLatency { latency }))
+        } else {
+            let base = loopback_server(latency).await;
+            let spec = format!("openai-compat:{base}#loopback");
+            let opts = infoseeker::cli::model_args::ModelOptions {
+                model: Some(spec.clone()),
+                cache: infoseeker::store::cache::CacheMode::Off,
+                ..Default::default()
+            };
+            (spec, opts.build().expect("the openai-compat backend"))
+        };
         let matrix = Matrix {
             suite: SUITE.to_string(),
             tasks: TaskId::ALL.to_vec(),
@@ -80,7 +120,6 @@ fn main() {
         };
         let episodes: Vec<_> = matrix.episodes().into_iter().take(episodes_wanted).collect();
         let n = episodes.len();
-        let llm: Arc<dyn Llm> = Arc::new(FixedLatency { latency });
         let exec = standard(Arc::new(EpisodeSetup {
             models: BTreeMap::from([(model, llm)]),
             prompts: PromptSet::builtin(),
@@ -116,8 +155,9 @@ fn main() {
         let measured = n as f64 / elapsed;
         let ratio = measured / ideal;
         println!(
-            "bench_throughput: {n} episodes (vanilla agent, 11 configurations), concurrency {concurrency}, \
+            "bench_throughput: {n} episodes (vanilla agent, 11 configurations), model {}, concurrency {concurrency}, \
              {:.2} model calls per episode at {} ms = {per_episode:.2} s of model time each",
+            if in_process { "in-process sleep" } else { "loopback HTTP (openai-compat)" },
             calls as f64 / n as f64,
             latency.as_millis()
         );

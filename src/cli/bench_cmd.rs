@@ -162,7 +162,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         generation: GenerationKey {
             temperature: args.model.temperature,
             max_tokens: args.model.max_tokens,
-            structured: args.model.structured,
+            structured: args.model.wants_structured(),
         },
         prompts: prompts_hash(&prompts),
     };
@@ -186,11 +186,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         for m in &matrix.models {
             let opts = ModelOptions {
                 model: Some(m.clone()),
+                // The response cache shares the results file unless told otherwise.
+                cache_db: args.model.cache_db.clone().or_else(|| Some(args.db.clone())),
                 ..args.model.clone()
             };
             let llm = opts
                 .build()
-                .await
                 .with_context(|| format!("cannot set up the model {m}"))?;
             backends.insert(m.clone(), llm);
         }

@@ -23,9 +23,7 @@ pub fn run(args: ListArgs) -> anyhow::Result<ExitCode> {
                 println!("{:<15} {}", a.as_str(), a.describe());
             }
         }
-        Listing::Models => {
-            anyhow::bail!("listing {:?} is not available yet", args.what)
-        }
+        Listing::Models => return super::list_models::run(args.check),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,8 +1,10 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
+pub mod ask;
 pub mod bench_cmd;
 pub mod env_cmd;
 pub mod list;
+pub mod list_models;
 pub mod model_args;
 pub mod report_cmd;
 pub mod run_cmd;
@@ -33,6 +35,8 @@ pub enum Command {
     Bench(bench_cmd::BenchArgs),
     /// Tables and curves from one or more results stores.
     Report(report_cmd::ReportArgs),
+    /// Send one request to a model and print its answer: the quickest test of a backend.
+    Ask(ask::AskArgs),
 }
 
 #[derive(Debug, Args)]
@@ -52,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::List(a)) => list::run(a),
         Some(Command::Bench(a)) => bench_cmd::run(a),
         Some(Command::Report(a)) => report_cmd::run(a),
+        Some(Command::Ask(a)) => ask::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
             env_cmd::run(env_cmd::EnvArgs::default_task())
