@@ -168,6 +168,30 @@ mod tests {
     }
 
     #[test]
+    fn the_response_cache_and_the_results_share_one_file_in_either_order() {
+        let dir = tempfile::tempdir().unwrap();
+        for (i, cache_first) in [true, false].into_iter().enumerate() {
+            let path = dir.path().join(format!("shared{i}.db"));
+            if cache_first {
+                crate::store::cache::ResponseCache::open(&path).unwrap();
+                open(&path).unwrap();
+            } else {
+                open(&path).unwrap();
+                crate::store::cache::ResponseCache::open(&path).unwrap();
+            }
+            let conn = open(&path).unwrap();
+            let tables: Vec<String> = conn
+                .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
+                .unwrap()
+                .query_map([], |r| r.get(0))
+                .unwrap()
+                .collect::<Result<_, _>>()
+                .unwrap();
+            assert_eq!(tables, ["episodes", "llm_cache", "runs"]);
+        }
+    }
+
+    #[test]
     fn a_file_from_a_newer_program_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("results.db");
