@@ -77,6 +77,15 @@ fn panic_text(e: tokio::task::JoinError) -> String {
     }
 }
 
+/// A line above the bar, or on stderr when there is no bar (indicatif drops it then).
+fn say(pb: &ProgressBar, line: impl AsRef<str>) {
+    if pb.is_hidden() {
+        eprintln!("{}", line.as_ref());
+    } else {
+        pb.println(line);
+    }
+}
+
 fn progress_bar(len: usize, show: bool) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
@@ -115,12 +124,15 @@ pub async fn run_bench(
     let writer = StoreWriter::spawn(conn);
     let pb = progress_bar(todo.len(), opts.progress);
     if out.skipped > 0 {
-        pb.println(format!(
-            "{} of {} episodes already finished in the store; running the other {}",
-            out.skipped,
-            out.planned,
-            todo.len()
-        ));
+        say(
+            &pb,
+            format!(
+                "{} of {} episodes already finished in the store; running the other {}",
+                out.skipped,
+                out.planned,
+                todo.len()
+            ),
+        );
     }
     let concurrency = opts.concurrency.max(1);
     let mut queue = todo.into_iter();
@@ -151,11 +163,11 @@ pub async fn run_bench(
                 }
                 let n = *interrupts.borrow_and_update();
                 if n >= 2 {
-                    pb.println("Second interrupt: abandoning the running episodes (a rerun runs them again)");
+                    say(&pb, "Second interrupt: abandoning the running episodes (a rerun runs them again)");
                     stopping = true;
                     running.abort_all();
                 } else if n == 1 && !stopping {
-                    pb.println(format!(
+                    say(&pb, format!(
                         "Interrupted: starting no new episodes, waiting for the {} running (Ctrl-C again to abandon them)",
                         running.len()
                     ));
@@ -190,7 +202,7 @@ pub async fn run_bench(
                     Ok((id, (key, Err(e)))) => {
                         keys_running.remove(&id);
                         out.errors += 1;
-                        pb.println(format!("{} instance {} ({}): {e}", key.task, key.instance, key.agent));
+                        say(&pb, format!("{} instance {} ({}): {e}", key.task, key.instance, key.agent));
                         Some(record::from_error(&key, run_id, &e))
                     }
                     Err(e) if e.is_cancelled() => {
@@ -203,7 +215,7 @@ pub async fn run_bench(
                         let text = panic_text(e);
                         out.errors += 1;
                         key.map(|key| {
-                            pb.println(format!("{} instance {} ({}) panicked: {text}", key.task, key.instance, key.agent));
+                            say(&pb, format!("{} instance {} ({}) panicked: {text}", key.task, key.instance, key.agent));
                             record::from_error(&key, run_id, &RunError::Replay(format!("the episode panicked: {text}")))
                         })
                     }
