@@ -6,6 +6,7 @@ pub mod env_cmd;
 pub mod list;
 pub mod list_models;
 pub mod model_args;
+pub mod reference_cmd;
 pub mod report_cmd;
 pub mod run_cmd;
 
@@ -29,6 +30,8 @@ pub enum Command {
     Env(env_cmd::EnvArgs),
     /// Run one episode of one agent.
     Run(run_cmd::RunArgs),
+    /// The reference agent's steps and bits per configuration (a Markdown table).
+    Reference(reference_cmd::ReferenceArgs),
     /// List tasks, agents or models.
     List(ListArgs),
     /// Run many episodes into the results store (resumable, sharded, concurrent).
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),
+        Some(Command::Reference(a)) => reference_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
         Some(Command::Bench(a)) => bench_cmd::run(a),
         Some(Command::Report(a)) => report_cmd::run(a),
