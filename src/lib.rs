@@ -2,6 +2,7 @@
 //! measured on, the models they call, the playground that shows them and the evaluator.
 pub mod agent;
 pub mod bayes;
+pub mod bench;
 pub mod cli;
 pub mod env;
 pub mod llm;

@@ -1,11 +1,13 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
 pub mod ask;
+pub mod bench_cmd;
 pub mod env_cmd;
 pub mod list;
 pub mod list_models;
 pub mod model_args;
 pub mod reference_cmd;
+pub mod report_cmd;
 pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
@@ -32,6 +34,10 @@ pub enum Command {
     Reference(reference_cmd::ReferenceArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Run many episodes into the results store (resumable, sharded, concurrent).
+    Bench(bench_cmd::BenchArgs),
+    /// Tables and curves from one or more results stores.
+    Report(report_cmd::ReportArgs),
     /// Send one request to a model and print its answer: the quickest test of a backend.
     Ask(ask::AskArgs),
 }
@@ -52,6 +58,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Run(a)) => run_cmd::run(a),
         Some(Command::Reference(a)) => reference_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Bench(a)) => bench_cmd::run(a),
+        Some(Command::Report(a)) => report_cmd::run(a),
         Some(Command::Ask(a)) => ask::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
