@@ -6,3 +6,4 @@ pub mod env;
 pub mod llm;
 pub mod prompt;
 pub mod trace;
+pub mod tui;

@@ -1,0 +1,2 @@
+//! Tests of the app state machine.
+use super::*;

@@ -1,0 +1,295 @@
+//! The playground: a terminal UI over one episode at a time. One loop owns the [`App`]; the
+//! keyboard (a reader thread), signals, the tick timer and the episode's task reach it as
+//! [`AppEvent`]s on one channel, and it redraws only after something happened.
+
+pub mod app;
+pub mod editor;
+pub mod event;
+pub mod glyphs;
+pub mod human_llm;
+pub mod input;
+pub mod keymap;
+pub mod models;
+pub mod panes;
+pub mod pickers;
+pub mod sanitize;
+pub mod terminal;
+pub mod text;
+pub mod theme;
+pub mod ui;
+
+use crate::agent::{EpisodeSpec, run_episode};
+use crate::prompt::PromptSet;
+use app::{App, Setup};
+use event::{AppEvent, Effect, Launch};
+use glyphs::Glyphs;
+use ratatui::Terminal;
+use ratatui::backend::CrosstermBackend;
+use ratatui::crossterm::event::{self as term, Event as TermEvent};
+use std::path::PathBuf;
+use std::time::Duration;
+use theme::Theme;
+use tokio::sync::mpsc::{UnboundedReceiver, UnboundedSender, unbounded_channel};
+
+#[derive(Debug, thiserror::Error)]
+pub enum TuiError {
+    #[error("terminal: {0}")]
+    Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Theme(#[from] theme::ThemeError),
+    #[error(transparent)]
+    Trace(#[from] crate::trace::TraceError),
+    #[error(transparent)]
+    Prompt(#[from] crate::prompt::PromptError),
+}
+
+/// How the playground starts.
+#[derive(Clone, Debug)]
+pub struct PlayOptions {
+    pub setup: Setup,
+    /// A built-in theme name or a `.toml` path; `None` for the default.
+    pub theme: Option<String>,
+    pub ascii: bool,
+    /// A recorded episode to step through instead of a live one.
+    pub trace: Option<PathBuf>,
+}
+
+/// Builds the app the options describe (no terminal involved: tests use it too).
+pub fn build_app(opts: &PlayOptions) -> Result<App, TuiError> {
+    let env = |k: &str| std::env::var(k).ok();
+    let theme = match &opts.theme {
+        Some(name) => Theme::load(name, &env)?,
+        None => Theme::from_env_default(),
+    };
+    let glyphs = Glyphs::choose(opts.ascii, &env);
+    let mut prompts = PromptSet::builtin();
+    let dir = editor::prompt_dir();
+    if let Some(d) = dir.as_ref().filter(|d| d.is_dir()) {
+        prompts.overlay_dir(d)?;
+    }
+    let mut app = App::new(opts.setup.clone(), prompts, theme, glyphs);
+    app.models = pickers::configured_models(&env);
+    if let Some(path) = &opts.trace {
+        let events = crate::trace::read(path)?;
+        app.load_recorded(events, path.clone());
+    }
+    Ok(app)
+}
+
+/// Runs the playground until the person quits.
+pub fn run(opts: PlayOptions) -> Result<(), TuiError> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let app = build_app(&opts)?;
+    runtime.block_on(run_app(app))
+}
+
+async fn run_app(mut app: App) -> Result<(), TuiError> {
+    let (tx, mut rx) = unbounded_channel::<AppEvent>();
+    terminal::install_panic_hook();
+    terminal::enter()?;
+    let _guard = terminal::Guard;
+    let mut term = Terminal::new(CrosstermBackend::new(std::io::stdout()))?;
+    term.clear()?;
+
+    spawn_input(tx.clone());
+    spawn_signals(tx.clone());
+    spawn_model_search(tx.clone());
+
+    let mut ticker: Option<tokio::task::JoinHandle<()>> = None;
+    let first = if app.state == app::RunState::Recorded {
+        Vec::new()
+    } else {
+        app.start()
+    };
+    let mut pending = first;
+    // Each pass handles what arrived, then draws once: a redraw happens only after an event.
+    loop {
+        for fx in std::mem::take(&mut pending) {
+            match fx {
+                Effect::Start(l) => start_episode(*l, &tx),
+                Effect::Ticking(on) => {
+                    if let Some(t) = ticker.take() {
+                        t.abort();
+                    }
+                    if on {
+                        ticker = Some(spawn_ticker(tx.clone()));
+                    }
+                }
+                Effect::Suspend => {
+                    terminal::suspend()?;
+                    term.clear()?;
+                }
+                Effect::Quit => return Ok(()),
+            }
+        }
+        term.draw(|f| ui::draw(f, &mut app))?;
+        let Some(ev) = rx.recv().await else {
+            return Ok(());
+        };
+        pending.extend(app.handle(ev));
+        // Take whatever else is queued (a burst of tokens) before drawing once.
+        drain(&mut rx, &mut app, &mut pending);
+    }
+}
+
+fn drain(rx: &mut UnboundedReceiver<AppEvent>, app: &mut App, pending: &mut Vec<Effect>) {
+    for _ in 0..256 {
+        match rx.try_recv() {
+            Ok(ev) => pending.extend(app.handle(ev)),
+            Err(_) => break,
+        }
+    }
+}
+
+/// The keyboard, paste and resize events, read on their own thread (the read blocks).
+fn spawn_input(tx: UnboundedSender<AppEvent>) {
+    std::thread::spawn(move || {
+        loop {
+            let ev = match term::read() {
+                Ok(TermEvent::Key(k)) => AppEvent::Key(k),
+                Ok(TermEvent::Paste(s)) => {
+                    AppEvent::Paste(s.replace("\r\n", "\n").replace('\r', "\n"))
+                }
+                Ok(TermEvent::Resize(..)) => AppEvent::Resize,
+                Ok(_) => continue,
+                Err(_) => AppEvent::Terminate,
+            };
+            let stop = matches!(ev, AppEvent::Terminate);
+            if tx.send(ev).is_err() || stop {
+                return;
+            }
+        }
+    });
+}
+
+fn spawn_signals(tx: UnboundedSender<AppEvent>) {
+    #[cfg(unix)]
+    tokio::spawn(async move {
+        use tokio::signal::unix::{SignalKind, signal};
+        let (Ok(mut term), Ok(mut hup), Ok(mut int)) = (
+            signal(SignalKind::terminate()),
+            signal(SignalKind::hangup()),
+            signal(SignalKind::interrupt()),
+        ) else {
+            return;
+        };
+        tokio::select! {
+            _ = term.recv() => {}
+            _ = hup.recv() => {}
+            _ = int.recv() => {}
+        }
+        let _ = tx.send(AppEvent::Terminate);
+    });
+}
+
+fn spawn_model_search(tx: UnboundedSender<AppEvent>) {
+    tokio::spawn(async move {
+        let host = pickers::ollama_host(&|k| std::env::var(k).ok());
+        let found = pickers::ollama_models(&host).await;
+        if !found.is_empty() {
+            let _ = tx.send(AppEvent::Models(found));
+        }
+    });
+}
+
+fn spawn_ticker(tx: UnboundedSender<AppEvent>) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut every = tokio::time::interval(Duration::from_millis(100));
+        loop {
+            every.tick().await;
+            if tx.send(AppEvent::Tick).is_err() {
+                return;
+            }
+        }
+    })
+}
+
+/// Where the playground records its episodes: `<data dir>/traces/`.
+fn trace_path(l: &Launch) -> Option<PathBuf> {
+    let dirs = directories::ProjectDirs::from("", "", "infoseeker")?;
+    let stamp = crate::agent::runner::now_rfc3339().replace(':', "");
+    let task = l.task.as_str().replace('/', "-");
+    let dir = dirs.data_dir().join("traces");
+    // No trace rather than no episode when the directory cannot be made.
+    std::fs::create_dir_all(&dir).ok()?;
+    Some(dir.join(format!(
+        "{stamp}-{task}-{}-{}-r{}.jsonl",
+        l.instance, l.agent, l.run
+    )))
+}
+
+fn panic_text(e: tokio::task::JoinError) -> String {
+    if e.is_cancelled() {
+        return "the episode was cancelled".to_string();
+    }
+    let p = e.into_panic();
+    let msg = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown".to_string());
+    format!("the episode crashed: {msg}")
+}
+
+/// Builds the model and spawns the episode; everything it says comes back as events.
+fn start_episode(l: Launch, tx: &UnboundedSender<AppEvent>) {
+    let run = l.run;
+    let trace = trace_path(&l);
+    let llm = if l.agent.needs_model() {
+        match models::build(&l.model, run, tx, l.answers) {
+            Ok(Some(m)) => Some(m),
+            Ok(None) => {
+                let _ = tx.send(AppEvent::Ended {
+                    run,
+                    outcome: Err(format!(
+                        "no model configured: the {} agent needs one (pick it with M, or pick \
+                         the bayes, human or scripted agent with A)",
+                        l.agent
+                    )),
+                });
+                return;
+            }
+            Err(e) => {
+                let _ = tx.send(AppEvent::Ended {
+                    run,
+                    outcome: Err(e),
+                });
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    let (utx, mut urx) = unbounded_channel();
+    let mut spec = EpisodeSpec::new(l.task, l.instance, l.agent);
+    spec.config = l.config;
+    spec.llm = llm;
+    spec.prompts = l.prompts;
+    spec.control = Some(l.control);
+    spec.updates = Some(utx);
+    spec.replay = l.replay;
+    spec.human = l.human;
+    spec.trace_path = trace;
+    let fwd = tx.clone();
+    let forward = tokio::spawn(async move {
+        while let Some(update) = urx.recv().await {
+            if fwd.send(AppEvent::Episode { run, update }).is_err() {
+                return;
+            }
+        }
+    });
+    let done = tx.clone();
+    tokio::spawn(async move {
+        let joined = tokio::spawn(run_episode(spec)).await;
+        let _ = forward.await;
+        let outcome = match joined {
+            Ok(Ok(r)) => Ok(r.summary),
+            Ok(Err(e)) => Err(e.to_string()),
+            Err(e) => Err(panic_text(e)),
+        };
+        let _ = done.send(AppEvent::Ended { run, outcome });
+    });
+}

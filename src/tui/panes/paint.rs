@@ -1,0 +1,26 @@
+//! The paint family's drawing (waits for the family's view to land on main).
+
+use crate::env::paint::{PaintHidden, PaintView};
+use crate::tui::app::App;
+use crate::tui::theme::Meaning;
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::Span;
+use ratatui::widgets::Paragraph;
+
+pub fn draw(
+    frame: &mut Frame,
+    area: Rect,
+    app: &App,
+    view: &PaintView,
+    hidden: Option<&PaintHidden>,
+) {
+    let _ = (view, hidden);
+    frame.render_widget(
+        Paragraph::new(Span::styled(
+            "(drawing pending)",
+            app.theme.style(Meaning::Muted),
+        )),
+        area,
+    );
+}
