@@ -2,7 +2,9 @@
 
 pub mod env_cmd;
 pub mod list;
+pub mod model_args;
 pub mod play;
+pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +24,8 @@ pub struct Cli {
 pub enum Command {
     /// Play one task in line mode: actions on stdin, answers on stdout.
     Env(env_cmd::EnvArgs),
+    /// Run one episode of one agent.
+    Run(run_cmd::RunArgs),
     /// List tasks, agents or models.
     List(ListArgs),
     /// The playground: watch, step, fork and edit an episode, or play it by hand.
@@ -41,6 +45,7 @@ pub struct ListArgs {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
+        Some(Command::Run(a)) => run_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
         Some(Command::Play(a)) => play::run(a),
         None => play::run(play::PlayArgs::default()),
