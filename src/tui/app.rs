@@ -575,21 +575,29 @@ impl App {
                 _ => None,
             }
         };
-        let start = self.events[..=from.min(last)].iter().rev().find_map(key);
-        let mut i = from + 1;
-        while i < last {
-            let here = key(&self.events[i]);
-            let ends = match (by, start, here) {
-                (Granularity::Event, _, _) => true,
-                (_, None, Some(_)) => true,
-                (Granularity::Phase, Some(s), Some(h)) => s != h,
-                (Granularity::Attempt, Some(s), Some(h)) => s.1 != h.1,
-                _ => false,
-            };
-            if ends {
-                return if by == Granularity::Event { i } else { i - 1 };
+        if by == Granularity::Event || from >= last {
+            return (from + 1).min(last);
+        }
+        // The phase and attempt being stepped through: the last known at the cursor, or the
+        // first one after it.
+        let start = self.events[..=from]
+            .iter()
+            .rev()
+            .find_map(key)
+            .or_else(|| self.events[from + 1..].iter().find_map(key));
+        let Some(start) = start else {
+            return last;
+        };
+        for i in from + 1..last {
+            if let Some(here) = key(&self.events[i]) {
+                let ends = match by {
+                    Granularity::Phase => here != start,
+                    _ => here.1 != start.1,
+                };
+                if ends {
+                    return (i - 1).max(from + 1);
+                }
             }
-            i += 1;
         }
         last
     }

@@ -170,7 +170,7 @@ mod tests {
     fn height_follows_width_and_newlines_split() {
         let l = vec![Line::from("one two three four five six")];
         assert!(wrap(&l, 8).len() > wrap(&l, 30).len());
-        let l = vec![Line::from("a\nb\n\nc")];
+        let l = vec![Line::from(Span::raw("a\nb\n\nc"))];
         assert_eq!(plain(&wrap(&l, 5)), vec!["a", "b", "", "c"]);
         assert!(wrap(&l, 0).is_empty());
     }

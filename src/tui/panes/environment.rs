@@ -51,9 +51,15 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App, focused: bool) {
             span(o, t.style(Meaning::Text)),
         ]));
     }
+    if let crate::tui::app::RunState::Failed(msg) = &app.state {
+        head.push(Line::from(span(
+            &format!("{} {msg}", app.glyphs.fail),
+            t.style(Meaning::Failure),
+        )));
+    }
     let mut head = wrap(&head, inner.width);
     // The drawing gets at least two thirds of the pane.
-    let max_head = (usize::from(inner.height) / 3).max(1);
+    let max_head = (usize::from(inner.height) * 2 / 5).max(1);
     head.truncate(max_head);
     let [top, body] =
         Layout::vertical([Constraint::Length(head.len() as u16), Constraint::Min(0)]).areas(inner);

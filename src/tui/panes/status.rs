@@ -51,11 +51,21 @@ fn counts(app: &App) -> Counts {
 pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let c = counts(app);
+    // Narrow screens get the short words.
+    let narrow = area.width < 120;
+    let bar = if app.glyphs.ascii { "|" } else { "│" };
     let sep = || {
-        Span::styled(
-            " │ ".replace('│', if app.glyphs.ascii { "|" } else { "│" }),
-            t.style(Meaning::Border),
-        )
+        let s = if narrow {
+            bar.to_string()
+        } else {
+            format!(" {bar} ")
+        };
+        Span::styled(s, t.style(Meaning::Border))
+    };
+    let (w_att, w_steps, w_model) = if narrow {
+        ("att", "steps", "")
+    } else {
+        ("attempt", "steps", "model ")
     };
     let mut spans = vec![
         Span::styled(
@@ -65,15 +75,18 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
         sep(),
         Span::styled(app.setup.agent.as_str().to_string(), t.style(Meaning::Text)),
         sep(),
-        Span::styled(format!("model {}", app.setup.model), t.style(Meaning::Text)),
-        sep(),
         Span::styled(
-            format!("attempt {}/{}", c.attempt, c.max_attempts),
+            format!("{w_model}{}", app.setup.model),
             t.style(Meaning::Text),
         ),
         sep(),
         Span::styled(
-            format!("steps {}/{}", c.steps, c.max_steps),
+            format!("{w_att} {}/{}", c.attempt, c.max_attempts),
+            t.style(Meaning::Text),
+        ),
+        sep(),
+        Span::styled(
+            format!("{w_steps} {}/{}", c.steps, c.max_steps),
             t.style(Meaning::Text),
         ),
         sep(),
@@ -101,10 +114,7 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
             RunState::Running => ("running".to_string(), Meaning::Accent),
             RunState::Paused => ("paused".to_string(), Meaning::Warning),
             RunState::Finished(s) if s.success => ("success".to_string(), Meaning::Success),
-            RunState::Finished(s) => (
-                format!("ended: {:?}", s.stop).to_lowercase(),
-                Meaning::Failure,
-            ),
+            RunState::Finished(s) => (format!("ended: {}", stop_words(&s.stop)), Meaning::Failure),
             RunState::Failed(_) => ("error".to_string(), Meaning::Failure),
             RunState::Recorded => ("recorded trace".to_string(), Meaning::Muted),
         };
@@ -143,4 +153,19 @@ pub fn footer(frame: &mut Frame, area: Rect, app: &App) {
         spans.push(Span::styled(format!(" {word}  "), t.style(Meaning::Muted)));
     }
     frame.render_widget(Paragraph::new(Line::from(spans)), area);
+}
+
+/// How an episode ended, for a person.
+pub fn stop_words(s: &crate::trace::StopReason) -> &'static str {
+    use crate::trace::StopReason as S;
+    match s {
+        S::Success => "goal reached",
+        S::StepBudget => "out of steps",
+        S::AttemptBudget => "out of attempts",
+        S::WallClock => "out of time",
+        S::AgentEnded => "the agent stopped",
+        S::ModelCallBudget => "out of model calls",
+        S::ModelError => "model error",
+        S::Cancelled => "cancelled",
+    }
 }

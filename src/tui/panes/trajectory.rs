@@ -83,12 +83,12 @@ pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
             "observer: {hypotheses} hypotheses, {entropy_bits:.2} bits left (+{bits_learned:.2})"
         ),
         Event::Summary(s) => format!(
-            "end: {} after {} steps, {} attempts, {} model calls ({:?})",
+            "end: {} after {} steps, {} attempts, {} model calls ({})",
             if s.success { "success" } else { "failure" },
             s.steps,
             s.attempts,
             s.llm_calls,
-            s.stop
+            super::status::stop_words(&s.stop)
         ),
     };
     let m = match e {
