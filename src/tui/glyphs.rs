@@ -22,6 +22,10 @@ pub struct Glyphs {
     pub bullet: &'static str,
     pub arrow: &'static str,
     pub ellipsis: &'static str,
+    /// Separates items in titles.
+    pub dot: &'static str,
+    /// A short horizontal rule.
+    pub rule: &'static str,
 }
 
 const ASCII_BORDER: border::Set<'static> = border::Set {
@@ -54,6 +58,8 @@ impl Glyphs {
         bullet: "•",
         arrow: "→",
         ellipsis: "…",
+        dot: "·",
+        rule: "──",
     };
 
     pub const ASCII: Glyphs = Glyphs {
@@ -74,6 +80,8 @@ impl Glyphs {
         bullet: "*",
         arrow: "->",
         ellipsis: "...",
+        dot: "-",
+        rule: "--",
     };
 
     /// ASCII when asked for, or when no locale variable names UTF-8.
@@ -120,7 +128,7 @@ mod tests {
         let g = Glyphs::ASCII;
         let mut all = vec![
             g.ok, g.fail, g.pending, g.cursor, g.robot, g.ball, g.goal, g.wall, g.floor, g.hand,
-            g.swatch, g.bullet, g.arrow, g.ellipsis,
+            g.swatch, g.bullet, g.arrow, g.ellipsis, g.dot, g.rule,
         ];
         all.extend(g.spinner);
         all.extend([

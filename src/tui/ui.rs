@@ -379,8 +379,9 @@ pub fn raw_lines(app: &App, index: usize) -> Vec<Line<'static>> {
     };
     let mut out = vec![Line::from(Span::styled(
         format!(
-            "event {index} · {} · attempt {attempt} · template {template}",
-            phase.as_str()
+            "event {index} {d} {} {d} attempt {attempt} {d} template {template}",
+            phase.as_str(),
+            d = app.glyphs.dot
         ),
         t.style(Meaning::Muted),
     ))];
@@ -394,7 +395,7 @@ pub fn raw_lines(app: &App, index: usize) -> Vec<Line<'static>> {
     )));
     for m in &request.messages {
         out.push(Line::from(Span::styled(
-            format!("── request: {:?} ──", m.role).to_lowercase(),
+            format!("{r} request: {:?} {r}", m.role, r = app.glyphs.rule).to_lowercase(),
             t.style(Meaning::Title),
         )));
         out.push(Line::from(span(&m.content, t.style(Meaning::Text))));
@@ -403,18 +404,23 @@ pub fn raw_lines(app: &App, index: usize) -> Vec<Line<'static>> {
         (Some(r), _) => {
             out.push(Line::from(Span::styled(
                 format!(
-                    "── response: {} ms, {} in / {} out{} ──",
+                    "{r} response: {} ms, {} in / {} out{} {r}",
                     r.latency_ms,
                     r.usage.tokens_in,
                     r.usage.tokens_out,
-                    if r.cached { ", cached" } else { "" }
+                    if r.cached { ", cached" } else { "" },
+                    r = app.glyphs.rule
                 ),
                 t.style(Meaning::Title),
             )));
             out.push(Line::from(span(&r.text, t.style(Meaning::Streaming))));
         }
         (None, e) => out.push(Line::from(span(
-            &format!("── error: {} ──", e.clone().unwrap_or_default()),
+            &format!(
+                "{r} error: {} {r}",
+                e.clone().unwrap_or_default(),
+                r = app.glyphs.rule
+            ),
             t.style(Meaning::Failure),
         ))),
     }
@@ -445,10 +451,11 @@ fn draw_editor(frame: &mut Frame, area: Rect, app: &mut App) {
     let edited = prompts_edited(&ed.template);
     let msg = ed.message.clone();
     let title = format!(
-        " {} {}· re-runs from event {} · ^S save+rerun · ^R default · ^G close ",
+        " {} {}{d} re-runs from event {} {d} ^S save+rerun {d} ^R default {d} ^G close ",
         ed.template,
         if edited { "(edited) " } else { "" },
-        ed.from_event
+        ed.from_event,
+        d = app.glyphs.dot
     );
     let [body, msg_row] = Layout::vertical([
         Constraint::Min(0),

@@ -14,9 +14,9 @@ use ratatui::widgets::{Block, Borders, Paragraph};
 pub fn draw(frame: &mut Frame, area: Rect, app: &App, focused: bool) {
     let t = &app.theme;
     let title = if app.reveal {
-        " Environment · truth revealed "
+        format!(" Environment {} truth revealed ", app.glyphs.dot)
     } else {
-        " Environment "
+        " Environment ".to_string()
     };
     let block = Block::default()
         .borders(Borders::ALL)

@@ -30,7 +30,7 @@ pub fn is_acting(p: Phase) -> bool {
 /// An attempt heading, once per attempt in a pane.
 pub fn attempt_heading(app: &App, n: u32) -> Line<'static> {
     Line::from(span(
-        &format!("── attempt {n} ──"),
+        &format!("{r} attempt {n} {r}", r = app.glyphs.rule),
         app.theme.style(Meaning::Muted),
     ))
 }

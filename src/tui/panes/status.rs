@@ -121,7 +121,7 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
         spans.push(Span::styled(text, t.style(m)));
         if app.asked.is_some() {
             spans.push(Span::styled(
-                " · your answer is awaited",
+                format!(" {} your answer is awaited", app.glyphs.dot),
                 t.style(Meaning::Warning),
             ));
         }

@@ -19,8 +19,12 @@ pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
     let g = &app.glyphs;
     let text = match e {
         Event::Header(h) => format!(
-            "start {} #{} · agent {} · model {}",
-            h.task, h.instance, h.agent, h.model
+            "start {} #{} {d} agent {} {d} model {}",
+            h.task,
+            h.instance,
+            h.agent,
+            h.model,
+            d = g.dot
         ),
         Event::Attempt { n } => format!("attempt {n} begins"),
         Event::Reset { .. } => "environment reset".to_string(),
@@ -32,9 +36,10 @@ pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
             ..
         } => match (response, error) {
             (Some(r), _) => format!(
-                "model {} ({template}) {}→{} tok{}",
+                "model {} ({template}) {}{}{} tok{}",
                 phase.as_str(),
                 r.usage.tokens_in,
+                g.arrow,
                 r.usage.tokens_out,
                 if r.cached { ", cached" } else { "" }
             ),
@@ -121,9 +126,10 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
         .border_style(t.style(Meaning::Border))
         .title(Span::styled(
             format!(
-                " Trajectory · {}/{} · {follow} ",
+                " Trajectory {d} {}/{} {d} {follow} ",
                 app.upto(),
-                app.events.len().saturating_sub(1)
+                app.events.len().saturating_sub(1),
+                d = app.glyphs.dot
             ),
             t.style(Meaning::Title),
         ));
