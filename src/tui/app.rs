@@ -828,17 +828,17 @@ impl App {
                     .map_or(Ok(()), std::fs::create_dir_all)
                     .and_then(|()| std::fs::write(&file, &text));
                 match write {
-                    Ok(()) => format!("saved {}", file.display()),
-                    Err(e) => format!("not saved ({e}); used for this session"),
+                    Ok(()) => format!("prompt saved to {}", file.display()),
+                    Err(e) => format!("prompt not saved ({e}); used for this session"),
                 }
             }
-            None => "no config directory; used for this session".to_string(),
+            None => "no config directory: the prompt is used for this session".to_string(),
         };
         self.overlay = Overlay::None;
         // Replay everything before the edited call, then make it live with the new prompt.
         let fx = self.launch(Some(from.saturating_sub(1)), Granularity::Event, true);
         self.say(
-            format!("{saved}; re-running from event {from}"),
+            format!("re-running from event {from}; {saved}"),
             Meaning::Success,
         );
         fx

@@ -68,9 +68,17 @@ impl PromptEditor {
         self.area.insert_str(sanitize(text));
     }
 
-    pub fn draw(&mut self, frame: &mut Frame, area: Rect, theme: &Theme, title: String) {
+    pub fn draw(
+        &mut self,
+        frame: &mut Frame,
+        area: Rect,
+        theme: &Theme,
+        border: ratatui::symbols::border::Set<'static>,
+        title: String,
+    ) {
         let block = Block::default()
             .borders(Borders::ALL)
+            .border_set(border)
             .border_style(theme.style(Meaning::Accent))
             .title(title);
         self.area.set_block(block);

@@ -444,6 +444,7 @@ fn draw_raw(frame: &mut Frame, area: Rect, app: &App, index: usize, scroll: u16)
 fn draw_editor(frame: &mut Frame, area: Rect, app: &mut App) {
     frame.render_widget(Clear, area);
     let theme = app.theme.clone();
+    let border = app.glyphs.border;
     let prompts_edited = |name: &str| app.prompts.is_overridden(name);
     let Overlay::Editor(ed) = &app.overlay else {
         return;
@@ -463,7 +464,7 @@ fn draw_editor(frame: &mut Frame, area: Rect, app: &mut App) {
     ])
     .areas(area);
     if let Overlay::Editor(ed) = &mut app.overlay {
-        ed.draw(frame, body, &theme, title);
+        ed.draw(frame, body, &theme, border, title);
     }
     if let Some((m, meaning)) = msg {
         frame.render_widget(

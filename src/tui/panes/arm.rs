@@ -194,7 +194,7 @@ fn legend_lines(app: &App, view: &ArmView, hidden: Option<&ArmHidden>) -> Vec<Li
         let aim = [view.target[0] - h.offset[0], view.target[1] - h.offset[1]];
         rows.push(Line::from(Span::styled(
             format!(
-                "truth: every Move lands {} off (!); command {} (+) to reach the target",
+                "truth: each Move lands {} off (!); aim at {} (+) to hit the target",
                 p(h.offset),
                 p(aim)
             ),

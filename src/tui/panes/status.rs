@@ -76,7 +76,14 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
         Span::styled(app.setup.agent.as_str().to_string(), t.style(Meaning::Text)),
         sep(),
         Span::styled(
-            format!("{w_model}{}", app.setup.model),
+            format!(
+                "{w_model}{}",
+                short(
+                    &app.setup.model,
+                    if narrow { 14 } else { 40 },
+                    app.glyphs.ellipsis
+                )
+            ),
             t.style(Meaning::Text),
         ),
         sep(),
@@ -167,5 +174,15 @@ pub fn stop_words(s: &crate::trace::StopReason) -> &'static str {
         S::ModelCallBudget => "out of model calls",
         S::ModelError => "model error",
         S::Cancelled => "cancelled",
+    }
+}
+
+/// `s` cut to `max` characters, the cut marked.
+fn short(s: &str, max: usize, ellipsis: &str) -> String {
+    if s.chars().count() <= max {
+        s.to_string()
+    } else {
+        let keep: String = s.chars().take(max.saturating_sub(1)).collect();
+        format!("{keep}{ellipsis}")
     }
 }
