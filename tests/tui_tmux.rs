@@ -68,7 +68,13 @@ impl Tmux {
 
     /// Whether a program other than the shell runs in the pane.
     fn busy(&self) -> bool {
-        let cmd = self.tmux(&["display-message", "-p", "-t", "t", "#{pane_current_command}"]);
+        let cmd = self.tmux(&[
+            "display-message",
+            "-p",
+            "-t",
+            "t",
+            "#{pane_current_command}",
+        ]);
         cmd.trim() != "sh"
     }
 
@@ -96,7 +102,11 @@ impl Tmux {
         // Wait for the program to leave the alternate screen and end before typing.
         let deadline = Instant::now() + Duration::from_secs(20);
         while self.screen().contains("Trajectory") || self.busy() {
-            assert!(Instant::now() < deadline, "the program did not exit:\n{}", self.screen());
+            assert!(
+                Instant::now() < deadline,
+                "the program did not exit:\n{}",
+                self.screen()
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
         let out = self.path("stty.txt");
@@ -104,15 +114,20 @@ impl Tmux {
         // The shell computes the marker, so the typed line itself never matches it.
         static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
         let n = 1000 + CALLS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        self.type_text(&format!("clear; stty -a > {}; echo STTY$(({n}+1))", out.display()));
+        self.type_text(&format!(
+            "clear; stty -a > {}; echo STTY$(({n}+1))",
+            out.display()
+        ));
         self.keys(&["Enter"]);
         self.wait_for(&[&format!("STTY{}", n + 1)]);
         let stty = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
         let words: Vec<&str> = stty.split_whitespace().collect();
         for want in ["icanon", "echo", "isig"] {
-            assert!(words.contains(&want), "terminal not restored ({want} is off):\n{stty}");
+            assert!(
+                words.contains(&want),
+                "terminal not restored ({want} is off):\n{stty}"
+            );
         }
-
     }
 }
 
@@ -147,7 +162,12 @@ fn open_step_edit_rerun_reveal_play_quit() {
         ),
     );
     // Open: the header and the first event, paused.
-    t.wait_for(&["Trajectory", "start arm/perturbed #0", "attempt 1 begins", "s step"]);
+    t.wait_for(&[
+        "Trajectory",
+        "start arm/perturbed #0",
+        "attempt 1 begins",
+        "s step",
+    ]);
 
     // Step one event (the seeking call), then the rest of the attempt.
     t.keys(&["s"]);
@@ -159,14 +179,19 @@ fn open_step_edit_rerun_reveal_play_quit() {
     t.keys(&["g", "j", "j"]);
     t.wait_for(&["viewing"]);
     t.keys(&["e"]);
-    t.wait_for(&["infoseeker/seek_first", "re-runs from event 2", "# Domain description"]);
+    t.wait_for(&[
+        "infoseeker/seek_first",
+        "re-runs from event 2",
+        "# Domain description",
+    ]);
     t.type_text("NOTE: probe gently. ");
     t.wait_for(&["NOTE: probe gently."]);
     t.keys(&["C-s"]);
     t.wait_for(&["re-running from event 2", "following"]);
     t.wait_for(&["model seek (infoseeker/seek_first)"]);
     let saved = t.path("config/infoseeker/prompts/infoseeker/seek_first.txt");
-    let text = std::fs::read_to_string(&saved).unwrap_or_else(|e| panic!("{}: {e}", saved.display()));
+    let text =
+        std::fs::read_to_string(&saved).unwrap_or_else(|e| panic!("{}: {e}", saved.display()));
     assert!(text.starts_with("NOTE: probe gently. You are about"));
     // The re-run's call carries the edited prompt.
     t.keys(&["v"]);
@@ -238,11 +263,17 @@ fn no_color_draws_without_colour_codes() {
     for params in sgr_params(&coloured) {
         for p in params.split(';').filter_map(|p| p.parse::<u32>().ok()) {
             let colour = matches!(p, 30..=38 | 40..=48 | 90..=97 | 100..=107);
-            assert!(!colour, "colour parameter {p} in SGR {params:?} under NO_COLOR");
+            assert!(
+                !colour,
+                "colour parameter {p} in SGR {params:?} under NO_COLOR"
+            );
         }
     }
     // Emphasis stays: reverse video marks the trajectory cursor.
-    assert!(coloured.contains("\x1b[7m"), "no reverse video:\n{coloured}");
+    assert!(
+        coloured.contains("\x1b[7m"),
+        "no reverse video:\n{coloured}"
+    );
     t.keys(&["q"]);
     t.assert_cooked();
 }

@@ -109,17 +109,28 @@ pub enum Scroll {
     Top(u16),
 }
 
+/// How a pane's frame looks.
+#[derive(Clone, Copy)]
+pub struct Look<'a> {
+    pub theme: &'a Theme,
+    pub border: ratatui::symbols::border::Set<'static>,
+    pub focused: bool,
+}
+
 /// A bordered pane of wrapped lines.
 pub fn pane(
     frame: &mut Frame,
     area: Rect,
+    look: Look<'_>,
     title: &str,
     lines: &[Line<'_>],
     scroll: Scroll,
-    theme: &Theme,
-    border: ratatui::symbols::border::Set<'static>,
-    focused: bool,
 ) {
+    let Look {
+        theme,
+        border,
+        focused,
+    } = look;
     let block = Block::default()
         .borders(Borders::ALL)
         .border_set(border)

@@ -5,7 +5,7 @@ use super::app::{App, Overlay, PANES};
 use super::keymap::{self, BINDINGS, Context};
 use super::panes::{environment, insights, plan, seeking, status, trajectory};
 use super::sanitize::for_display;
-use super::text::{Scroll, pane, span, wrap};
+use super::text::{Look, Scroll, pane, span, wrap};
 use super::theme::Meaning;
 use crate::trace::Event;
 use ratatui::Frame;
@@ -169,12 +169,14 @@ fn draw_pane(frame: &mut Frame, area: Rect, app: &App, which: usize, focused: bo
         1 => pane(
             frame,
             area,
+            Look {
+                theme: t,
+                border: b,
+                focused,
+            },
             PANES[1],
             &seeking::lines(app),
             Scroll::Tail,
-            t,
-            b,
-            focused,
         ),
         2 => {
             let belief = insights::belief_lines(app);
@@ -184,33 +186,39 @@ fn draw_pane(frame: &mut Frame, area: Rect, app: &App, which: usize, focused: bo
             pane(
                 frame,
                 top,
+                Look {
+                    theme: t,
+                    border: b,
+                    focused,
+                },
                 PANES[2],
                 &insights::lines(app),
                 Scroll::Tail,
-                t,
-                b,
-                focused,
             );
             pane(
                 frame,
                 bottom,
+                Look {
+                    theme: t,
+                    border: b,
+                    focused: false,
+                },
                 "Ideal observer",
                 &belief,
                 Scroll::Top(0),
-                t,
-                b,
-                false,
             );
         }
         _ => pane(
             frame,
             area,
+            Look {
+                theme: t,
+                border: b,
+                focused,
+            },
             PANES[3],
             &plan::lines(app),
             Scroll::Tail,
-            t,
-            b,
-            focused,
         ),
     }
 }
@@ -266,12 +274,14 @@ fn draw_asked(frame: &mut Frame, area: Rect, app: &App) {
     pane(
         frame,
         area,
+        Look {
+            theme: &app.theme,
+            border: app.glyphs.border,
+            focused: true,
+        },
         "You are the model: read the prompt, type the answer below",
         &lines,
         Scroll::Tail,
-        &app.theme,
-        app.glyphs.border,
-        true,
     );
 }
 
@@ -314,12 +324,14 @@ fn draw_help(frame: &mut Frame, area: Rect, app: &App, scroll: u16) {
     pane(
         frame,
         area,
+        Look {
+            theme: &app.theme,
+            border: app.glyphs.border,
+            focused: true,
+        },
         "Keys (? closes)",
         &help_lines(app),
         Scroll::Top(scroll),
-        &app.theme,
-        app.glyphs.border,
-        true,
     );
 }
 
@@ -432,12 +444,14 @@ fn draw_raw(frame: &mut Frame, area: Rect, app: &App, index: usize, scroll: u16)
     pane(
         frame,
         area,
+        Look {
+            theme: &app.theme,
+            border: app.glyphs.border,
+            focused: true,
+        },
         "Raw model call (Up/Down scroll, q closes)",
         &raw_lines(app, index),
         Scroll::Top(scroll),
-        &app.theme,
-        app.glyphs.border,
-        true,
     );
 }
 

@@ -41,11 +41,9 @@ fn contents(m: &Mixture) -> String {
 
 fn container_lines(app: &App, c: &ContainerView, capacity: u32) -> Vec<Line<'static>> {
     let t = &app.theme;
-    let filled = if capacity == 0 {
-        0
-    } else {
-        (c.total.min(capacity) * 10 / capacity) as usize
-    };
+    let filled = (c.total.min(capacity) * 10)
+        .checked_div(capacity)
+        .unwrap_or(0) as usize;
     let (full, empty) = if app.glyphs.ascii {
         ("#", "-")
     } else {

@@ -94,13 +94,13 @@ pub fn lines(app: &App) -> Vec<Line<'static>> {
                 ]));
             }
             Event::Action {
-                phase,
+                phase: Phase::React | Phase::Code | Phase::Manual,
                 attempt,
                 action,
                 observation,
                 ok,
                 ..
-            } if matches!(phase, Phase::React | Phase::Code | Phase::Manual) => {
+            } => {
                 if heading != Some(*attempt) {
                     heading = Some(*attempt);
                     out.push(attempt_heading(app, *attempt));
@@ -108,11 +108,11 @@ pub fn lines(app: &App) -> Vec<Line<'static>> {
                 out.push(action_line(app, action, observation, *ok));
             }
             Event::Meta {
-                phase,
+                phase: Phase::React | Phase::Manual,
                 action,
                 observation,
                 ..
-            } if matches!(phase, Phase::React | Phase::Manual) => {
+            } => {
                 out.push(Line::from(span(
                     &format!("{action} {} {observation}", g.arrow),
                     t.style(Meaning::Muted),
