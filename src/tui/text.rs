@@ -148,13 +148,28 @@ pub fn pane(
     if inner.width == 0 || inner.height == 0 {
         return;
     }
-    let rows = wrap(lines, inner.width);
     let h = usize::from(inner.height);
-    let skip = match scroll {
-        Scroll::Tail => rows.len().saturating_sub(h),
-        Scroll::Top(n) => usize::from(n).min(rows.len().saturating_sub(1)),
+    let visible: Vec<Line<'static>> = match scroll {
+        // Only the lines that reach the screen are wrapped, newest first.
+        Scroll::Tail => {
+            let mut rows: Vec<Line<'static>> = Vec::new();
+            for line in lines.iter().rev() {
+                let mut part = wrap(std::slice::from_ref(line), inner.width);
+                part.append(&mut rows);
+                rows = part;
+                if rows.len() >= h {
+                    break;
+                }
+            }
+            let skip = rows.len().saturating_sub(h);
+            rows.into_iter().skip(skip).collect()
+        }
+        Scroll::Top(n) => {
+            let rows = wrap(lines, inner.width);
+            let skip = usize::from(n).min(rows.len().saturating_sub(1));
+            rows.into_iter().skip(skip).take(h).collect()
+        }
     };
-    let visible: Vec<Line<'static>> = rows.into_iter().skip(skip).take(h).collect();
     frame.render_widget(Paragraph::new(visible), inner);
 }
 
