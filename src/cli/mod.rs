@@ -1,9 +1,12 @@
 //! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
 
+pub mod ask;
 pub mod env_cmd;
 pub mod list;
+pub mod list_models;
 pub mod model_args;
 pub mod play;
+pub mod reference_cmd;
 pub mod run_cmd;
 
 use clap::{Args, Parser, Subcommand};
@@ -26,8 +29,12 @@ pub enum Command {
     Env(env_cmd::EnvArgs),
     /// Run one episode of one agent.
     Run(run_cmd::RunArgs),
+    /// The reference agent's steps and bits per configuration (a Markdown table).
+    Reference(reference_cmd::ReferenceArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Send one request to a model and print its answer: the quickest test of a backend.
+    Ask(ask::AskArgs),
     /// The playground: watch, step, fork and edit an episode, or play it by hand.
     Play(play::PlayArgs),
 }
@@ -46,7 +53,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),
+        Some(Command::Reference(a)) => reference_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Ask(a)) => ask::run(a),
         Some(Command::Play(a)) => play::run(a),
         None => play::run(play::PlayArgs::default()),
     }

@@ -3,7 +3,22 @@
 //!
 //! Backends live in their own files; `scripted` answers from a list, for tests and demos.
 
+pub mod cached;
+pub mod defaults;
+pub mod failure;
+pub mod gemini;
+pub mod http;
+pub mod openai;
+pub mod price;
+pub mod ratelimit;
+pub mod replay;
+pub mod retry;
 pub mod scripted;
+pub mod secret;
+pub mod spec;
+pub mod sse;
+
+pub use spec::{BackendOptions, from_spec};
 
 use async_trait::async_trait;
 use serde::{Deserialize, Serialize};
@@ -78,7 +93,7 @@ pub struct Usage {
     pub tokens_out: u64,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Response {
     pub text: String,
     pub usage: Usage,
@@ -95,6 +110,10 @@ pub struct Response {
     /// Price in US dollars where known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cost_usd: Option<f64>,
+    /// What went less than right but still produced an answer (e.g. a schema the server could
+    /// not handle, so the answer was requested without it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Failures a user can act on. Messages never contain a key.
@@ -113,6 +132,8 @@ pub enum LlmError {
     Timeout { backend: String, after: Duration },
     #[error("the connection to {backend} closed before a complete answer: {detail}")]
     ConnectionClosed { backend: String, detail: String },
+    #[error("cannot connect to {backend}: {detail} (is the server running and the URL right?)")]
+    Unreachable { backend: String, detail: String },
     #[error("{backend} answered HTTP {status}: {detail}")]
     Server {
         backend: String,
@@ -127,6 +148,9 @@ pub enum LlmError {
     Config(String),
     #[error("replay diverged from the recording: {0}")]
     ReplayDiverged(String),
+    /// A replayed call whose recording holds an error instead of a response.
+    #[error("the recorded model call failed: {0}")]
+    Replayed(String),
     #[error("the model call was cancelled")]
     Cancelled,
 }
@@ -139,8 +163,9 @@ impl LlmError {
             LlmError::RateLimited { .. }
                 | LlmError::Timeout { .. }
                 | LlmError::ConnectionClosed { .. }
+                | LlmError::Unreachable { .. }
                 | LlmError::Server {
-                    status: 500..=599,
+                    status: 408 | 500..=599,
                     ..
                 }
         )
