@@ -51,6 +51,7 @@ fn trace() -> Vec<Event> {
                 cached: false,
                 retries: 0,
                 cost_usd: None,
+                warnings: Vec::new(),
             }),
             error: None,
         });

@@ -29,6 +29,7 @@ fn response(text: &str) -> Response {
         cached: false,
         retries: 0,
         cost_usd: None,
+        warnings: Vec::new(),
     }
 }
 

@@ -66,6 +66,7 @@ impl Llm for HumanLlm {
             cached: false,
             retries: 0,
             cost_usd: None,
+            warnings: Vec::new(),
         })
     }
 }

@@ -234,30 +234,37 @@ fn panic_text(e: tokio::task::JoinError) -> String {
     format!("the episode crashed: {msg}")
 }
 
-/// Builds the model and spawns the episode; everything it says comes back as events.
+/// Spawns the episode (its model is built there, off the UI thread); everything it says comes
+/// back as events.
 fn start_episode(l: Launch, tx: &UnboundedSender<AppEvent>) {
+    let run = l.run;
+    let tx = tx.clone();
+    tokio::spawn(async move {
+        let outcome = episode(l, &tx).await;
+        let _ = tx.send(AppEvent::Ended { run, outcome });
+    });
+}
+
+async fn episode(
+    l: Launch,
+    tx: &UnboundedSender<AppEvent>,
+) -> Result<crate::trace::Summary, String> {
     let run = l.run;
     let trace = trace_path(&l);
     let llm = if l.agent.needs_model() {
-        match models::build(&l.model, run, tx, l.answers) {
-            Ok(Some(m)) => Some(m),
-            Ok(None) => {
-                let _ = tx.send(AppEvent::Ended {
-                    run,
-                    outcome: Err(format!(
-                        "no model configured: the {} agent needs one (pick it with M, or pick \
-                         the bayes, human or scripted agent with A)",
-                        l.agent
-                    )),
-                });
-                return;
-            }
-            Err(e) => {
-                let _ = tx.send(AppEvent::Ended {
-                    run,
-                    outcome: Err(e),
-                });
-                return;
+        let (spec, answers) = (l.model.clone(), l.answers);
+        let ui = tx.clone();
+        let built = tokio::task::spawn_blocking(move || models::build(&spec, run, &ui, answers))
+            .await
+            .map_err(panic_text)??;
+        match built {
+            Some(m) => Some(m),
+            None => {
+                return Err(format!(
+                    "no model configured: the {} agent needs one (pick it with M, or pick the \
+                     bayes, human or scripted agent with A)",
+                    l.agent
+                ));
             }
         }
     } else {
@@ -273,6 +280,8 @@ fn start_episode(l: Launch, tx: &UnboundedSender<AppEvent>) {
     spec.replay = l.replay;
     spec.human = l.human;
     spec.trace_path = trace;
+    spec.generation.structured = l.model == "local";
+    spec.observer = crate::agent::observer::for_task(l.task, l.instance);
     let fwd = tx.clone();
     let forward = tokio::spawn(async move {
         while let Some(update) = urx.recv().await {
@@ -281,15 +290,11 @@ fn start_episode(l: Launch, tx: &UnboundedSender<AppEvent>) {
             }
         }
     });
-    let done = tx.clone();
-    tokio::spawn(async move {
-        let joined = tokio::spawn(run_episode(spec)).await;
-        let _ = forward.await;
-        let outcome = match joined {
-            Ok(Ok(r)) => Ok(r.summary),
-            Ok(Err(e)) => Err(e.to_string()),
-            Err(e) => Err(panic_text(e)),
-        };
-        let _ = done.send(AppEvent::Ended { run, outcome });
-    });
+    let joined = tokio::spawn(run_episode(spec)).await;
+    let _ = forward.await;
+    match joined {
+        Ok(Ok(r)) => Ok(r.summary),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(e) => Err(panic_text(e)),
+    }
 }

@@ -1,10 +1,10 @@
-//! From the model picker's choice to a backend. The one place that knows which specs the
-//! playground can build itself (`none`, `human`, `scripted:FILE`) and which it hands on.
+//! From the model picker's choice to a backend. The playground builds `none` and `human`
+//! itself and hands every other spec to the shared model options (`from_spec`, behind the
+//! response cache). Called on the episode's task, never on the UI thread.
 
 use super::event::AppEvent;
 use super::human_llm::HumanLlm;
 use crate::llm::Llm;
-use crate::llm::scripted::ScriptedLlm;
 use std::sync::Arc;
 use tokio::sync::mpsc::{Receiver, UnboundedSender};
 
@@ -23,15 +23,9 @@ pub fn build(
         let answers = answers.ok_or("no answer channel for the human model")?;
         return Ok(Some(Arc::new(HumanLlm::new(run, ui.clone(), answers))));
     }
-    if let Some(path) = spec.strip_prefix("scripted:") {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read scripted answers {path}: {e}"))?;
-        let answers: Vec<String> = serde_json::from_str(&text)
-            .map_err(|e| format!("{path}: expected a JSON list of answer strings: {e}"))?;
-        return Ok(Some(Arc::new(ScriptedLlm::new(answers))));
-    }
-    Err(format!(
-        "no model configured: '{spec}' cannot be built in this build of the playground \
-         (pick another with M)"
-    ))
+    let opts = crate::cli::model_args::ModelOptions {
+        model: Some(spec.to_string()),
+        ..Default::default()
+    };
+    opts.build().map(Some).map_err(|e| format!("{e:#}"))
 }

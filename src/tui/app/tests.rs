@@ -69,6 +69,7 @@ fn llm(template: &str) -> Event {
             cached: false,
             retries: 0,
             cost_usd: None,
+            warnings: Vec::new(),
         }),
         error: None,
     }
