@@ -253,6 +253,36 @@ fn sigterm_and_sighup_restore_the_terminal() {
 }
 
 #[test]
+fn ctrl_z_suspends_with_the_terminal_restored_and_fg_resumes() {
+    let Some(t) = Tmux::start("suspend") else {
+        return;
+    };
+    t.run("", "play --agent scripted --script Check");
+    t.wait_for(&["Trajectory", "attempt 1 begins"]);
+    t.keys(&["C-z"]);
+    t.wait_for(&["Stopped"]);
+    let out = t.path("stty-stopped.txt");
+    t.type_text(&format!(
+        "stty -a > {}; echo STOPPED$((1+1))",
+        out.display()
+    ));
+    t.keys(&["Enter"]);
+    t.wait_for(&["STOPPED2"]);
+    let stty = std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        stty.split_whitespace().any(|w| w == "icanon"),
+        "raw while stopped:\n{stty}"
+    );
+    t.type_text("fg");
+    t.keys(&["Enter"]);
+    t.wait_for(&["Trajectory", "attempt 1 begins", "s step"]);
+    t.keys(&["s"]);
+    t.wait_for(&["step 1: Check"]);
+    t.keys(&["q"]);
+    t.assert_cooked();
+}
+
+#[test]
 fn no_color_draws_without_colour_codes() {
     let Some(t) = Tmux::start("nocolor") else {
         return;

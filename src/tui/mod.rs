@@ -120,7 +120,16 @@ async fn run_app(mut app: App) -> Result<(), TuiError> {
                 }
                 Effect::Suspend => {
                     terminal::suspend()?;
-                    term.clear()?;
+                    // `Terminal::clear` asks the terminal for the cursor position, and the
+                    // reader thread holds the input: clear by hand, then draw a blank frame
+                    // so the next frame is drawn in full.
+                    ratatui::crossterm::execute!(
+                        std::io::stdout(),
+                        ratatui::crossterm::terminal::Clear(
+                            ratatui::crossterm::terminal::ClearType::All
+                        )
+                    )?;
+                    term.draw(|f| f.render_widget(ratatui::widgets::Clear, f.area()))?;
                 }
                 Effect::Quit => return Ok(()),
             }
