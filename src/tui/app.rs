@@ -445,6 +445,8 @@ impl App {
                     self.refresh_scene();
                 }
             }
+            // You answering in place of the model is not a wait for the network.
+            Update::Waiting { .. } if self.asked.is_some() => {}
             Update::Waiting { phase, template } => {
                 self.waiting = Some(Waiting {
                     phase,
