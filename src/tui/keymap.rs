@@ -469,7 +469,7 @@ pub static BINDINGS: &[Binding] = &[
         C::Help,
         &[Key::Code(K::Down), Key::Char('j')],
         A::Down,
-        "",
+        "scroll",
         "scroll down",
     ),
     b(

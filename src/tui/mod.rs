@@ -58,7 +58,19 @@ pub struct PlayOptions {
 pub fn build_app(opts: &PlayOptions) -> Result<App, TuiError> {
     let env = |k: &str| std::env::var(k).ok();
     let theme = match &opts.theme {
-        Some(name) => Theme::load(name, &env)?,
+        Some(name) => {
+            // A name that is neither built in nor a file may be one of the user's themes.
+            let user = editor::prompt_dir()
+                .and_then(|p| {
+                    p.parent()
+                        .map(|c| c.join("themes").join(format!("{name}.toml")))
+                })
+                .filter(|p| p.is_file() && !theme::BUILTIN.iter().any(|(n, _)| n == name));
+            match user {
+                Some(p) => Theme::load(&p.display().to_string(), &env)?,
+                None => Theme::load(name, &env)?,
+            }
+        }
         None => Theme::from_env_default(),
     };
     let glyphs = Glyphs::choose(opts.ascii, &env);

@@ -285,8 +285,10 @@ fn draw_asked(frame: &mut Frame, area: Rect, app: &App) {
     );
 }
 
-/// The help overlay's lines, from the key table.
-pub fn help_lines(app: &App) -> Vec<Line<'static>> {
+/// The help overlay's lines, from the key table, for a pane `width` wide (descriptions wrap
+/// under themselves, not under the keys).
+pub fn help_lines(app: &App, width: u16) -> Vec<Line<'static>> {
+    const KEYS: u16 = 18;
     let t = &app.theme;
     let mut out = Vec::new();
     for ctx in [
@@ -302,13 +304,23 @@ pub fn help_lines(app: &App) -> Vec<Line<'static>> {
             t.style(Meaning::Title),
         )));
         for b in BINDINGS.iter().filter(|b| b.context == ctx) {
-            out.push(Line::from(vec![
-                Span::styled(
-                    format!("  {:<16}", keymap::keys_label(b)),
+            let text = wrap(
+                &[Line::from(Span::styled(b.help, t.style(Meaning::Text)))],
+                width.saturating_sub(KEYS).max(10),
+            );
+            for (i, row) in text.into_iter().enumerate() {
+                let keys = if i == 0 {
+                    keymap::keys_label(b)
+                } else {
+                    String::new()
+                };
+                let mut spans = vec![Span::styled(
+                    format!("  {keys:<w$}", w = usize::from(KEYS) - 2),
                     t.style(Meaning::Accent),
-                ),
-                Span::styled(b.help, t.style(Meaning::Text)),
-            ]));
+                )];
+                spans.extend(row.spans);
+                out.push(Line::from(spans));
+            }
         }
         out.push(Line::default());
     }
@@ -330,7 +342,7 @@ fn draw_help(frame: &mut Frame, area: Rect, app: &App, scroll: u16) {
             focused: true,
         },
         "Keys (? closes)",
-        &help_lines(app),
+        &help_lines(app, area.width.saturating_sub(2)),
         Scroll::Top(scroll),
     );
 }
