@@ -9,3 +9,4 @@ pub mod llm;
 pub mod prompt;
 pub mod store;
 pub mod trace;
+pub mod tui;

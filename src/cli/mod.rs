@@ -6,6 +6,7 @@ pub mod env_cmd;
 pub mod list;
 pub mod list_models;
 pub mod model_args;
+pub mod play;
 pub mod reference_cmd;
 pub mod report_cmd;
 pub mod run_cmd;
@@ -40,6 +41,8 @@ pub enum Command {
     Report(report_cmd::ReportArgs),
     /// Send one request to a model and print its answer: the quickest test of a backend.
     Ask(ask::AskArgs),
+    /// The playground: watch, step, fork and edit an episode, or play it by hand.
+    Play(play::PlayArgs),
 }
 
 #[derive(Debug, Args)]
@@ -61,9 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Bench(a)) => bench_cmd::run(a),
         Some(Command::Report(a)) => report_cmd::run(a),
         Some(Command::Ask(a)) => ask::run(a),
-        None => {
-            // The playground is not built yet: line mode on the default task is the main job.
-            env_cmd::run(env_cmd::EnvArgs::default_task())
-        }
+        Some(Command::Play(a)) => play::run(a),
+        None => play::run(play::PlayArgs::default()),
     }
 }

@@ -1,0 +1,31 @@
+//! From the model picker's choice to a backend. The playground builds `none` and `human`
+//! itself and hands every other spec to the shared model options (`from_spec`, behind the
+//! response cache). Called on the episode's task, never on the UI thread.
+
+use super::event::AppEvent;
+use super::human_llm::HumanLlm;
+use crate::llm::Llm;
+use std::sync::Arc;
+use tokio::sync::mpsc::{Receiver, UnboundedSender};
+
+/// The backend for `spec`, `None` for `none`; an error says why it cannot be built.
+pub fn build(
+    spec: &str,
+    run: u64,
+    ui: &UnboundedSender<AppEvent>,
+    answers: Option<Receiver<String>>,
+) -> Result<Option<Arc<dyn Llm>>, String> {
+    let spec = spec.trim();
+    if spec.is_empty() || spec == "none" {
+        return Ok(None);
+    }
+    if spec == "human" {
+        let answers = answers.ok_or("no answer channel for the human model")?;
+        return Ok(Some(Arc::new(HumanLlm::new(run, ui.clone(), answers))));
+    }
+    let opts = crate::cli::model_args::ModelOptions {
+        model: Some(spec.to_string()),
+        ..Default::default()
+    };
+    opts.build().map(Some).map_err(|e| format!("{e:#}"))
+}
