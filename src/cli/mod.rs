@@ -2,6 +2,7 @@
 
 pub mod env_cmd;
 pub mod list;
+pub mod model_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,8 @@ pub enum Command {
     Env(env_cmd::EnvArgs),
     /// List tasks, agents or models.
     List(ListArgs),
+    /// Manage the embedded model (`model fetch`).
+    Model(model_cmd::ModelArgs),
 }
 
 #[derive(Debug, Args)]
@@ -39,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::List(a)) => list::run(a),
+        Some(Command::Model(a)) => model_cmd::run(a),
         None => {
             // The playground is not built yet: line mode on the default task is the main job.
             env_cmd::run(env_cmd::EnvArgs::default_task())

@@ -3,6 +3,7 @@
 //!
 //! Backends live in their own files; `scripted` answers from a list, for tests and demos.
 
+pub mod local;
 pub mod scripted;
 
 use async_trait::async_trait;

@@ -1,0 +1,119 @@
+//! Speed benchmark of the embedded model: prompt reading and decoding, in tokens per second.
+//!
+//! `cargo run --release --bin llm_speed -- [--model PATH] [--decode q8|f32|stored]`
+
+use clap::{Parser, ValueEnum};
+use infoseeker::llm::local::{self, DecodeWeights, LoadOptions, LocalLlm};
+use infoseeker::llm::{Message, Request};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Decode {
+    Q8,
+    F32,
+    Stored,
+}
+
+#[derive(Debug, Parser)]
+#[command(about = "Prompt and decode tokens/s of the embedded model")]
+struct Args {
+    /// The GGUF file (default: the installed model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Weights used for one-token steps.
+    #[arg(long, value_enum, default_value = "q8")]
+    decode: Decode,
+    /// Read prompts with the one-token weights instead of f32 copies.
+    #[arg(long)]
+    no_f32_prefill: bool,
+    /// Tokens to generate per decode run.
+    #[arg(long, default_value_t = 128)]
+    gen_tokens: u32,
+    /// Runs of each measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    runs: usize,
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let path = local::ensure_model(args.model.as_deref(), &mut |m| eprintln!("{m}"))?;
+    let opts = LoadOptions {
+        decode: match args.decode {
+            Decode::Q8 => DecodeWeights::Q8,
+            Decode::F32 => DecodeWeights::F32,
+            Decode::Stored => DecodeWeights::AsStored,
+        },
+        f32_prefill: !args.no_f32_prefill,
+        ..LoadOptions::default()
+    };
+    let t = Instant::now();
+    let llm = LocalLlm::load_with(&path, opts)?;
+    println!("load: {:.2} s ({:?})", t.elapsed().as_secs_f64(), opts);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("threads available: {threads}");
+
+    let cancel = AtomicBool::new(false);
+    let story = "The robot arm stands over a table with a red block, a blue block and a green \
+                 block. Its controller reads a target coordinate, moves the gripper there, and \
+                 reports the position it believes it reached. A camera checks that position. ";
+    let prompt_req = Request {
+        messages: vec![
+            Message::system("You are a careful planner for a robot arm."),
+            Message::user(story.repeat(4) + "Summarise in one word."),
+        ],
+        max_tokens: Some(1),
+        ..Request::default()
+    };
+    let mut prompt_rates = Vec::new();
+    let mut prompt_len = 0;
+    for _ in 0..args.runs {
+        llm.clear_cache();
+        let g = llm.generate(&prompt_req, &mut |_| {}, &cancel)?;
+        prompt_len = g.prompt_tokens;
+        prompt_rates.push(g.prompt_tokens as f64 / (g.prompt_ms / 1e3));
+    }
+    println!(
+        "prompt: {:.1} tokens/s (median of {}, {} tokens each)",
+        median(prompt_rates),
+        args.runs,
+        prompt_len
+    );
+
+    let mut decode_rates = Vec::new();
+    let mut produced = 0;
+    for run in 0..args.runs {
+        llm.clear_cache();
+        let req = Request {
+            messages: vec![Message::user(
+                "Write a long story about a robot arm that learns to stack blocks.",
+            )],
+            max_tokens: Some(args.gen_tokens),
+            temperature: Some(0.8),
+            seed: Some(run as u64),
+            ..Request::default()
+        };
+        let g = llm.generate(&req, &mut |_| {}, &cancel)?;
+        produced = g.output_tokens;
+        if g.output_tokens > 1 {
+            decode_rates.push((g.output_tokens - 1) as f64 / (g.decode_ms / 1e3));
+        }
+    }
+    if decode_rates.is_empty() {
+        println!("decode: the model stopped after one token");
+    } else {
+        println!(
+            "decode: {:.1} tokens/s (median of {}, {} tokens in the last run)",
+            median(decode_rates),
+            args.runs,
+            produced
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,389 @@
+//! The `local` backend: SmolLM2-135M-Instruct run in-process from its GGUF file, with the
+//! model's chat template, a prefix-reusing KV cache, seeded sampling and schema-constrained
+//! decoding (the default whenever a request carries a schema).
+
+pub mod chat_template;
+pub mod constrain;
+pub mod fetch;
+pub mod model;
+pub mod sampler;
+pub mod tokenizer;
+
+pub use fetch::{FetchError, default_model_path, ensure_model};
+pub use model::{DecodeWeights, LoadOptions};
+
+use super::{Llm, LlmError, Request, Response, TokenSink, Usage};
+use async_trait::async_trait;
+use constrain::{Constrainer, Next};
+use model::{KvCache, Model, Pass};
+use sampler::Sampler;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use tokenizer::GgufTokenizer;
+
+/// The backend name in errors and specs.
+const BACKEND: &str = "local";
+/// Answer length when a request sets none.
+pub const DEFAULT_MAX_TOKENS: u32 = 768;
+
+/// The embedded model, loaded once and shared by every call (calls run one at a time).
+#[derive(Clone)]
+pub struct LocalLlm {
+    engine: Arc<Engine>,
+}
+
+struct Engine {
+    path: PathBuf,
+    model: Model,
+    tokenizer: GgufTokenizer,
+    constrainer: Constrainer,
+    cache: Mutex<Option<KvCache>>,
+}
+
+impl std::fmt::Debug for LocalLlm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LocalLlm")
+            .field("path", &self.engine.path)
+            .finish()
+    }
+}
+
+/// One finished generation with its timings, for the backend and the speed benchmark.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generation {
+    pub text: String,
+    /// `stop` (end of turn, a stop string or a complete structured answer) or `length`.
+    pub finish_reason: &'static str,
+    pub prompt_tokens: usize,
+    /// Prompt tokens whose keys and values were already cached from the previous call.
+    pub reused_tokens: usize,
+    pub output_tokens: usize,
+    pub prompt_ms: f64,
+    pub decode_ms: f64,
+}
+
+fn config_err(e: impl std::fmt::Display) -> LlmError {
+    LlmError::Config(format!("local model: {e}"))
+}
+
+impl LocalLlm {
+    /// Loads a GGUF file with the default (fastest) weight layout.
+    pub fn load(path: &Path) -> Result<Self, LlmError> {
+        Self::load_with(path, LoadOptions::default())
+    }
+
+    pub fn load_with(path: &Path, opts: LoadOptions) -> Result<Self, LlmError> {
+        let open_err = |e: &dyn std::fmt::Display| {
+            LlmError::Config(format!(
+                "cannot read the model file {}: {e}",
+                path.display()
+            ))
+        };
+        let file = std::fs::File::open(path).map_err(|e| open_err(&e))?;
+        let mut reader = std::io::BufReader::new(file);
+        let content = candle_core::quantized::gguf_file::Content::read(&mut reader)
+            .map_err(|e| open_err(&e))?;
+        let tokenizer = GgufTokenizer::from_gguf(&content).map_err(config_err)?;
+        let model = Model::load(&content, &mut reader, opts).map_err(|e| open_err(&e))?;
+        let constrainer = Constrainer::new(&tokenizer).map_err(config_err)?;
+        Ok(LocalLlm {
+            engine: Arc::new(Engine {
+                path: path.to_path_buf(),
+                model,
+                tokenizer,
+                constrainer,
+                cache: Mutex::new(None),
+            }),
+        })
+    }
+
+    /// Forgets the cached keys and values (the next call reads its whole prompt).
+    pub fn clear_cache(&self) {
+        if let Ok(mut c) = self.engine.cache.lock()
+            && let Some(c) = c.as_mut()
+        {
+            c.truncate(0);
+        }
+    }
+
+    pub fn tokenizer(&self) -> &GgufTokenizer {
+        &self.engine.tokenizer
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.engine.path
+    }
+
+    /// Runs one request to the end on the calling thread. `on_text` receives the answer as it
+    /// grows; `cancel` is checked between tokens.
+    pub fn generate(
+        &self,
+        request: &Request,
+        on_text: &mut dyn FnMut(&str),
+        cancel: &AtomicBool,
+    ) -> Result<Generation, LlmError> {
+        self.engine.generate(request, on_text, cancel)
+    }
+}
+
+impl Engine {
+    fn generate(
+        &self,
+        request: &Request,
+        on_text: &mut dyn FnMut(&str),
+        cancel: &AtomicBool,
+    ) -> Result<Generation, LlmError> {
+        let prompt_text = chat_template::render(&request.messages);
+        let prompt = self.tokenizer.encode(&prompt_text).map_err(config_err)?;
+        let window = self.model.max_context();
+        if prompt.len() + 1 >= window {
+            return Err(LlmError::ContextTooLong {
+                backend: BACKEND.into(),
+                detail: format!("{} prompt tokens, window {window}", prompt.len()),
+            });
+        }
+        let max_tokens =
+            (request.max_tokens.unwrap_or(DEFAULT_MAX_TOKENS) as usize).min(window - prompt.len());
+        let mut constraint = match &request.schema {
+            Some(schema) => Some(self.constrainer.start(schema).map_err(config_err)?),
+            None => None,
+        };
+        let seed = request.seed.unwrap_or_else(clock_seed);
+        let mut sampler = Sampler::new(request.temperature, seed);
+
+        let mut guard = self
+            .cache
+            .lock()
+            .map_err(|_| config_err("cache poisoned"))?;
+        if guard.is_none() {
+            *guard = Some(self.model.new_cache().map_err(config_err)?);
+        }
+        let cache = guard.as_mut().ok_or_else(|| config_err("no KV cache"))?;
+        let started = Instant::now();
+        let (mut logits, reused) = self.model.read_prompt(&prompt, cache).map_err(config_err)?;
+        let prompt_ms = started.elapsed().as_secs_f64() * 1e3;
+        let decode_started = Instant::now();
+
+        let mut out = TextOut::new(&request.stop);
+        let mut produced = 0usize;
+        let mut finish = "length";
+        let ends_turn = |t: u32| t == self.tokenizer.eos || Some(t) == self.tokenizer.end_of_turn;
+        while produced < max_tokens {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(LlmError::Cancelled);
+            }
+            let allowed = match constraint.as_mut() {
+                None => None,
+                Some(c) => match c.next().map_err(config_err)? {
+                    Next::Done => {
+                        finish = "stop";
+                        break;
+                    }
+                    Next::Tokens(mask) => Some(mask),
+                },
+            };
+            let Some(token) = sampler.sample(&logits, allowed.as_ref()) else {
+                finish = "stop";
+                break;
+            };
+            produced += 1;
+            let complete = match constraint.as_mut() {
+                Some(c) => c.accept(token).map_err(config_err)?,
+                None => false,
+            };
+            if ends_turn(token) {
+                finish = "stop";
+                break;
+            }
+            if out.push(self.tokenizer.token_bytes(token), on_text) || complete {
+                finish = "stop";
+                break;
+            }
+            if produced < max_tokens {
+                logits = self
+                    .model
+                    .forward(&[token], cache, Pass::Step)
+                    .inspect_err(|_| cache.truncate(0))
+                    .map_err(config_err)?;
+            }
+        }
+        let text = out.finish(on_text);
+        Ok(Generation {
+            text,
+            finish_reason: finish,
+            prompt_tokens: prompt.len(),
+            reused_tokens: reused,
+            output_tokens: produced,
+            prompt_ms,
+            decode_ms: decode_started.elapsed().as_secs_f64() * 1e3,
+        })
+    }
+}
+
+/// A seed for requests that give none: different on every call.
+fn clock_seed() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// The answer's text as bytes arrive: emits whole UTF-8 characters, holds back anything that
+/// could be the start of a stop string, and cuts the text at the first stop string.
+struct TextOut<'a> {
+    bytes: Vec<u8>,
+    emitted: usize,
+    stops: &'a [String],
+    hold: usize,
+}
+
+impl<'a> TextOut<'a> {
+    fn new(stops: &'a [String]) -> Self {
+        let hold = stops.iter().map(|s| s.len()).max().unwrap_or(1).max(1) - 1;
+        TextOut {
+            bytes: Vec::new(),
+            emitted: 0,
+            stops,
+            hold,
+        }
+    }
+
+    /// Adds a token's bytes; true when a stop string has appeared (the text is cut before it).
+    fn push(&mut self, b: &[u8], on_text: &mut dyn FnMut(&str)) -> bool {
+        self.bytes.extend_from_slice(b);
+        let hit = self
+            .stops
+            .iter()
+            .filter(|s| !s.is_empty())
+            .filter_map(|s| find(&self.bytes, s.as_bytes()))
+            .min();
+        if let Some(at) = hit {
+            self.bytes.truncate(at);
+            return true;
+        }
+        let limit = self.bytes.len().saturating_sub(self.hold);
+        self.emit_to(limit, on_text);
+        false
+    }
+
+    fn emit_to(&mut self, limit: usize, on_text: &mut dyn FnMut(&str)) {
+        if limit <= self.emitted {
+            return;
+        }
+        let valid = match std::str::from_utf8(&self.bytes[self.emitted..limit]) {
+            Ok(s) => s.len(),
+            Err(e) => e.valid_up_to(),
+        };
+        if valid > 0 {
+            let end = self.emitted + valid;
+            on_text(&String::from_utf8_lossy(&self.bytes[self.emitted..end]));
+            self.emitted = end;
+        }
+    }
+
+    fn finish(mut self, on_text: &mut dyn FnMut(&str)) -> String {
+        if self.emitted < self.bytes.len() {
+            on_text(&String::from_utf8_lossy(&self.bytes[self.emitted..]));
+        }
+        self.emitted = self.bytes.len();
+        String::from_utf8_lossy(&self.bytes).into_owned()
+    }
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+/// Sets the flag when the call's future is dropped, so the blocking loop stops at the next
+/// token.
+struct CancelOnDrop(Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+#[async_trait]
+impl Llm for LocalLlm {
+    fn name(&self) -> String {
+        BACKEND.to_string()
+    }
+
+    async fn complete(
+        &self,
+        request: &Request,
+        sink: Option<&TokenSink>,
+    ) -> Result<Response, LlmError> {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let _guard = CancelOnDrop(cancel.clone());
+        let engine = self.engine.clone();
+        let request = request.clone();
+        let sink = sink.cloned();
+        let started = Instant::now();
+        let job = tokio::task::spawn_blocking(move || {
+            let mut on_text = |s: &str| {
+                if let Some(tx) = &sink
+                    && tx.send(s.to_string()).is_err()
+                {
+                    // The receiver is gone: nobody wants the rest.
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            };
+            engine.generate(&request, &mut on_text, &cancel)
+        });
+        let g = job
+            .await
+            .map_err(|e| config_err(format!("the generation thread failed: {e}")))??;
+        Ok(Response {
+            text: g.text,
+            usage: Usage {
+                tokens_in: g.prompt_tokens as u64,
+                tokens_out: g.output_tokens as u64,
+            },
+            finish_reason: Some(g.finish_reason.to_string()),
+            latency_ms: started.elapsed().as_millis() as u64,
+            cached: false,
+            retries: 0,
+            cost_usd: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(stops: &[&str], pieces: &[&[u8]]) -> (String, Vec<String>, bool) {
+        let stops: Vec<String> = stops.iter().map(|s| s.to_string()).collect();
+        let mut out = TextOut::new(&stops);
+        let mut seen = Vec::new();
+        let mut stopped = false;
+        for p in pieces {
+            if out.push(p, &mut |s| seen.push(s.to_string())) {
+                stopped = true;
+                break;
+            }
+        }
+        let text = out.finish(&mut |s| seen.push(s.to_string()));
+        (text, seen, stopped)
+    }
+
+    #[test]
+    fn streams_whole_characters() {
+        let e = "é".as_bytes();
+        let (text, seen, stopped) = run(&[], &[b"a", &e[..1], &e[1..], b"b"]);
+        assert_eq!(text, "aéb");
+        assert_eq!(seen, ["a", "é", "b"]);
+        assert!(!stopped);
+    }
+
+    #[test]
+    fn cuts_at_a_stop_string_never_streamed() {
+        let (text, seen, stopped) = run(&["END"], &[b"go ", b"E", b"ND more"]);
+        assert_eq!(text, "go ");
+        assert_eq!(seen.concat(), "go ");
+        assert!(stopped);
+    }
+}
