@@ -7,12 +7,16 @@
 use infoseeker::llm::local::{LocalLlm, default_model_path};
 use infoseeker::llm::{Llm, Message, Request};
 use serde_json::{Value, json};
-use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Mutex, MutexGuard, OnceLock};
 
-fn llm() -> Option<&'static LocalLlm> {
+/// The model, loaded once, and a guard that runs the tests one at a time (they share its
+/// prompt cache, and the reuse test must see its own prompt there).
+fn llm() -> Option<(MutexGuard<'static, ()>, &'static LocalLlm)> {
     static LLM: OnceLock<Option<LocalLlm>> = OnceLock::new();
-    LLM.get_or_init(|| {
+    static TURN: Mutex<()> = Mutex::new(());
+    let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let llm = LLM.get_or_init(|| {
         let path = default_model_path().ok().filter(|p| p.is_file());
         match path {
             Some(p) => Some(LocalLlm::load(&p).expect("the model file loads")),
@@ -24,7 +28,8 @@ fn llm() -> Option<&'static LocalLlm> {
             }
         }
     })
-    .as_ref()
+    .as_ref()?;
+    Some((turn, llm))
 }
 
 fn generate(llm: &LocalLlm, req: &Request) -> String {
@@ -36,7 +41,7 @@ fn generate(llm: &LocalLlm, req: &Request) -> String {
 
 #[test]
 fn tokenizer_matches_reference_ids() {
-    let Some(llm) = llm() else { return };
+    let Some((_turn, llm)) = llm() else { return };
     let cases: Vec<Value> =
         serde_json::from_str(include_str!("data/tokenizer_reference.json")).expect("json");
     assert!(cases.len() >= 15);
@@ -59,7 +64,7 @@ fn tokenizer_matches_reference_ids() {
 
 #[test]
 fn same_seed_same_answer_and_cache_does_not_change_it() {
-    let Some(llm) = llm() else { return };
+    let Some((_turn, llm)) = llm() else { return };
     // Long enough (over 64 tokens) that a repeated prompt is partly read from the cache.
     let req = Request {
         messages: vec![
@@ -186,7 +191,7 @@ fn check_plan(text: &str, pattern: &str) -> Result<Vec<String>, String> {
 
 #[test]
 fn constrained_answers_parse_for_twenty_prompts() {
-    let Some(llm) = llm() else { return };
+    let Some((_turn, llm)) = llm() else { return };
     let asks = [
         "Write the plan as JSON.",
         "Think briefly, then give a plan.",
@@ -222,7 +227,7 @@ fn constrained_answers_parse_for_twenty_prompts() {
 
 #[test]
 fn planned_actions_pass_the_lenient_action_parser() {
-    let Some(llm) = llm() else { return };
+    let Some((_turn, llm)) = llm() else { return };
     let fam = &FAMILIES[0];
     let req = Request {
         messages: vec![Message::user(format!(
@@ -251,7 +256,7 @@ fn planned_actions_pass_the_lenient_action_parser() {
 
 #[test]
 fn stop_strings_and_token_limit_are_honoured() {
-    let Some(llm) = llm() else { return };
+    let Some((_turn, llm)) = llm() else { return };
     let cancel = AtomicBool::new(false);
     let req = Request {
         messages: vec![Message::user("Count from 1 to 20, separated by commas.")],
@@ -291,19 +296,23 @@ fn stop_strings_and_token_limit_are_honoured() {
     assert_eq!(err, infoseeker::llm::LlmError::Cancelled);
 }
 
-#[tokio::test]
-async fn complete_streams_the_same_text_it_returns() {
-    let Some(llm) = llm() else { return };
+#[test]
+fn complete_streams_the_same_text_it_returns() {
+    let Some((_turn, llm)) = llm() else { return };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("runtime");
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
     let req = Request {
         messages: vec![Message::user("Say hello.")],
         max_tokens: Some(12),
         ..Request::default()
     };
-    let resp = llm.complete(&req, Some(&tx)).await.expect("answer");
+    let resp = rt.block_on(llm.complete(&req, Some(&tx))).expect("answer");
     drop(tx);
     let mut streamed = String::new();
-    while let Some(s) = rx.recv().await {
+    while let Ok(s) = rx.try_recv() {
         streamed.push_str(&s);
     }
     assert_eq!(streamed, resp.text);

@@ -36,6 +36,16 @@ struct Args {
     runs: usize,
 }
 
+/// CPU seconds this process has used (user + system), from /proc on Linux.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name, which is in parentheses and may contain spaces.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(f64::total_cmp);
     xs[xs.len() / 2]
@@ -73,21 +83,31 @@ fn main() -> anyhow::Result<()> {
     };
     let mut prompt_rates = Vec::new();
     let mut prompt_len = 0;
+    let mut prompt_cpu = 0.0;
+    let mut prompt_total = 0usize;
     for _ in 0..args.runs {
         llm.clear_cache();
+        let cpu0 = cpu_seconds();
         let g = llm.generate(&prompt_req, &mut |_| {}, &cancel)?;
+        if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
+            prompt_cpu += b - a;
+        }
         prompt_len = g.prompt_tokens;
+        prompt_total += g.prompt_tokens;
         prompt_rates.push(g.prompt_tokens as f64 / (g.prompt_ms / 1e3));
     }
     println!(
-        "prompt: {:.1} tokens/s (median of {}, {} tokens each)",
+        "prompt: {:.1} tokens/s (median of {}, {} tokens each; {:.1} tokens per CPU-second)",
         median(prompt_rates),
         args.runs,
-        prompt_len
+        prompt_len,
+        prompt_total as f64 / prompt_cpu
     );
 
     let mut decode_rates = Vec::new();
     let mut produced = 0;
+    let mut decode_cpu = 0.0;
+    let mut decode_total = 0usize;
     for run in 0..args.runs {
         llm.clear_cache();
         let req = Request {
@@ -99,7 +119,13 @@ fn main() -> anyhow::Result<()> {
             seed: Some(run as u64),
             ..Request::default()
         };
+        let cpu0 = cpu_seconds();
         let g = llm.generate(&req, &mut |_| {}, &cancel)?;
+        if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
+            // The prompt's share is small next to the answer's; it is counted in.
+            decode_cpu += b - a;
+        }
+        decode_total += g.output_tokens;
         produced = g.output_tokens;
         if g.output_tokens > 1 {
             decode_rates.push((g.output_tokens - 1) as f64 / (g.decode_ms / 1e3));
@@ -109,10 +135,11 @@ fn main() -> anyhow::Result<()> {
         println!("decode: the model stopped after one token");
     } else {
         println!(
-            "decode: {:.1} tokens/s (median of {}, {} tokens in the last run)",
+            "decode: {:.1} tokens/s (median of {}, {} tokens in the last run; {:.1} tokens per CPU-second)",
             median(decode_rates),
             args.runs,
-            produced
+            produced,
+            decode_total as f64 / decode_cpu
         );
     }
     Ok(())

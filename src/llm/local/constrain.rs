@@ -60,7 +60,7 @@ pub struct TokenConstraint {
 
 impl TokenConstraint {
     /// The allowed set for the next token.
-    pub fn next(&mut self) -> Result<Next, SchemaError> {
+    pub fn allowed_next(&mut self) -> Result<Next, SchemaError> {
         let step = self
             .inner
             .compute_mask()

@@ -176,7 +176,7 @@ impl Engine {
             }
             let allowed = match constraint.as_mut() {
                 None => None,
-                Some(c) => match c.next().map_err(config_err)? {
+                Some(c) => match c.allowed_next().map_err(config_err)? {
                     Next::Done => {
                         finish = "stop";
                         break;

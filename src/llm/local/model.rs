@@ -365,7 +365,7 @@ impl Model {
             x = (layer.down.forward(&act, pass)? + &x)?;
         }
         cache.tokens.extend_from_slice(tokens);
-        if pass == Pass::Prompt && cache.from_prompts == pos && pos % PROMPT_CHUNK == 0 {
+        if pass == Pass::Prompt && cache.from_prompts == pos && pos.is_multiple_of(PROMPT_CHUNK) {
             cache.from_prompts = cache.tokens.len() / PROMPT_CHUNK * PROMPT_CHUNK;
         }
         let last = x.narrow(0, t - 1, 1)?;
