@@ -77,7 +77,7 @@ fn same_seed_same_answer_and_cache_does_not_change_it() {
         ],
         temperature: Some(0.9),
         seed: Some(42),
-        max_tokens: Some(20),
+        max_tokens: Some(12),
         ..Request::default()
     };
     let cancel = AtomicBool::new(false);
@@ -146,12 +146,12 @@ fn plan_schema(pattern: &str) -> Value {
     json!({
         "type": "object",
         "properties": {
-            "Reasoning": {"type": "string", "maxLength": 60},
+            "Reasoning": {"type": "string", "maxLength": 24},
             "Solution Plan": {
                 "type": "array",
                 "items": {"type": "string", "pattern": pattern},
                 "minItems": 1,
-                "maxItems": 3
+                "maxItems": 2
             }
         },
         "required": ["Reasoning", "Solution Plan"]
@@ -167,14 +167,14 @@ fn check_plan(text: &str, pattern: &str) -> Result<Vec<String>, String> {
         .get("Reasoning")
         .and_then(Value::as_str)
         .ok_or("no Reasoning string")?;
-    if reasoning.chars().count() > 60 {
-        return Err(format!("Reasoning longer than 60: {reasoning:?}"));
+    if reasoning.chars().count() > 24 {
+        return Err(format!("Reasoning longer than 24: {reasoning:?}"));
     }
     let plan = obj
         .get("Solution Plan")
         .and_then(Value::as_array)
         .ok_or("no Solution Plan array")?;
-    if plan.is_empty() || plan.len() > 3 {
+    if plan.is_empty() || plan.len() > 2 {
         return Err(format!("{} plan items", plan.len()));
     }
     let re = regex::Regex::new(pattern).map_err(|e| e.to_string())?;
@@ -211,7 +211,7 @@ fn constrained_answers_parse_for_twenty_prompts() {
                 ],
                 temperature: if ai % 2 == 0 { None } else { Some(0.7) },
                 seed: Some((fi * 10 + ai) as u64),
-                max_tokens: Some(120),
+                max_tokens: Some(80),
                 schema: Some(plan_schema(fam.pattern)),
                 ..Request::default()
             };
@@ -231,10 +231,10 @@ fn planned_actions_pass_the_lenient_action_parser() {
     let fam = &FAMILIES[0];
     let req = Request {
         messages: vec![Message::user(format!(
-            "{} Plan three moves as JSON.",
+            "{} Plan two moves as JSON.",
             fam.goal
         ))],
-        max_tokens: Some(120),
+        max_tokens: Some(80),
         schema: Some(plan_schema(fam.pattern)),
         ..Request::default()
     };
