@@ -10,6 +10,7 @@ pub mod play;
 pub mod reference_cmd;
 pub mod report_cmd;
 pub mod run_cmd;
+pub mod model_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -43,6 +44,8 @@ pub enum Command {
     Ask(ask::AskArgs),
     /// The playground: watch, step, fork and edit an episode, or play it by hand.
     Play(play::PlayArgs),
+    /// Manage the embedded model (`model fetch`).
+    Model(model_cmd::ModelArgs),
 }
 
 #[derive(Debug, Args)]
@@ -65,6 +68,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Report(a)) => report_cmd::run(a),
         Some(Command::Ask(a)) => ask::run(a),
         Some(Command::Play(a)) => play::run(a),
+        Some(Command::Model(a)) => model_cmd::run(a),
         None => play::run(play::PlayArgs::default()),
     }
 }

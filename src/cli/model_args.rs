@@ -81,7 +81,7 @@ fn seconds(s: f64, what: &str) -> anyhow::Result<Duration> {
 impl ModelOptions {
     /// Whether plan requests carry a JSON schema.
     pub fn wants_structured(&self) -> bool {
-        self.structured || self.model.as_deref() == Some("local")
+        self.structured || self.spec().is_ok_and(|s| s == "local")
     }
 
     /// The backend options these flags give, with keys and endpoints from the environment.
@@ -107,11 +107,10 @@ impl ModelOptions {
         Ok(dirs.cache_dir().join("responses.sqlite"))
     }
 
-    /// The model spec, or an error saying that `--model` is needed.
+    /// The model spec: `--model`, or the embedded model (`local`), which needs no key and no
+    /// network once fetched. Hosted models are never chosen silently: they cost money.
     pub fn spec(&self) -> anyhow::Result<&str> {
-        self.model
-            .as_deref()
-            .context("no model given: pass --model SPEC (see `infoseeker list models`)")
+        Ok(self.model.as_deref().unwrap_or("local"))
     }
 
     /// The backend for `--model`, behind the cache (unless `--cache off`, or replay/scripted,

@@ -13,6 +13,7 @@ pub mod price;
 pub mod ratelimit;
 pub mod replay;
 pub mod retry;
+pub mod local;
 pub mod scripted;
 pub mod secret;
 pub mod spec;

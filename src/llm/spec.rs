@@ -334,11 +334,7 @@ pub fn from_spec(spec: &str, opts: &BackendOptions) -> Result<Arc<dyn Llm>, LlmE
             })?;
             Ok(Arc::new(ScriptedLlm::new(answers)))
         }
-        // The lead wires the embedded model here once src/llm/local exists.
-        ModelSpec::Local => Err(LlmError::Config(
-            "the embedded model is provided by src/llm/local, which is not part of this build yet"
-                .to_string(),
-        )),
+        ModelSpec::Local => Ok(Arc::new(super::local::shared()?)),
     }
 }
 
