@@ -164,6 +164,9 @@ impl Control {
 }
 
 /// What an episode tells its driver, in order.
+// Each update is sent once over a channel and consumed at once: boxing the large variant
+// would only add an allocation per event.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Update {
     /// A trace event was recorded; `index` is its position in the trace (the header is 0).

@@ -14,6 +14,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc::UnboundedSender;
 
+/// What the runner takes back from a Ctx when the agent is done.
+pub(crate) type Finished = (
+    Vec<Event>,
+    Option<TraceWriter>,
+    Tally,
+    Option<Box<dyn Observer>>,
+);
+
 /// Budgets of one episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Limits {
@@ -626,14 +634,7 @@ impl Ctx {
         self.replay.is_empty()
     }
 
-    pub(crate) fn finish(
-        self,
-    ) -> (
-        Vec<Event>,
-        Option<TraceWriter>,
-        Tally,
-        Option<Box<dyn Observer>>,
-    ) {
+    pub(crate) fn finish(self) -> Finished {
         (self.events, self.trace, self.tally, self.observer)
     }
 }

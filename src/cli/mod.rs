@@ -6,11 +6,11 @@ pub mod env_cmd;
 pub mod list;
 pub mod list_models;
 pub mod model_args;
+pub mod model_cmd;
 pub mod play;
 pub mod reference_cmd;
 pub mod report_cmd;
 pub mod run_cmd;
-pub mod model_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;

@@ -133,10 +133,10 @@ pub fn load_prompts(dir: Option<&PathBuf>) -> anyhow::Result<PromptSet> {
 fn print_update(u: &Update, json: bool) {
     match u {
         Update::Event { event, .. } if json => {
-            if !matches!(event, Event::Summary(_)) {
-                if let Ok(s) = serde_json::to_string(event) {
-                    println!("{s}");
-                }
+            if !matches!(event, Event::Summary(_))
+                && let Ok(s) = serde_json::to_string(event)
+            {
+                println!("{s}");
             }
         }
         Update::Event { event, .. } => match event {

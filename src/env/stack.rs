@@ -519,12 +519,12 @@ impl Dynamics for StackEnv {
                 next.stacks[k].push(held);
                 format!("place {held} on stack {}", k + 1)
             };
-            if let Some(rest) = Self::solve(self.task, &next) {
-                if best.as_ref().is_none_or(|b| rest.len() + 1 < b.len()) {
-                    let mut plan = vec![first];
-                    plan.extend(rest);
-                    best = Some(plan);
-                }
+            if let Some(rest) = Self::solve(self.task, &next)
+                && best.as_ref().is_none_or(|b| rest.len() + 1 < b.len())
+            {
+                let mut plan = vec![first];
+                plan.extend(rest);
+                best = Some(plan);
             }
         }
         best

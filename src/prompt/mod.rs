@@ -45,10 +45,10 @@ pub struct Prompt {
 pub fn placeholders(text: &str) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for (piece, _) in scan(text) {
-        if let Piece::Placeholder(name) = piece {
-            if !out.contains(&name) {
-                out.push(name);
-            }
+        if let Piece::Placeholder(name) = piece
+            && !out.contains(&name)
+        {
+            out.push(name);
         }
     }
     out

@@ -16,6 +16,8 @@ pub struct ModelEntry {
     pub detail: String,
 }
 
+// Events are handled as they arrive; boxing the large variant would only add allocations.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub enum AppEvent {
     Key(KeyEvent),

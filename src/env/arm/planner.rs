@@ -151,7 +151,8 @@ fn build_goal_graph(target: Point2<f64>) -> Option<GoalGraph> {
 fn goal_graph(target: Point2<f64>) -> Option<std::sync::Arc<GoalGraph>> {
     use std::collections::HashMap;
     use std::sync::{Arc, Mutex};
-    static CACHE: OnceLock<Mutex<HashMap<(i64, i64), Option<Arc<GoalGraph>>>>> = OnceLock::new();
+    type Cache = Mutex<HashMap<(i64, i64), Option<Arc<GoalGraph>>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
     let key = (
         (target.x * 1000.0).round() as i64,
         (target.y * 1000.0).round() as i64,

@@ -352,6 +352,25 @@ impl Llm for LocalLlm {
     }
 }
 
+/// The embedded model at its default path, loaded once per process and shared (loading reads
+/// about 100 MB; every backend built from `local` uses the same weights). A missing model is
+/// fetched as `infoseeker model fetch` would (quietly: the playground owns the terminal).
+pub fn shared() -> Result<LocalLlm, LlmError> {
+    use std::sync::{Mutex, OnceLock};
+    static LOADED: OnceLock<Mutex<Option<LocalLlm>>> = OnceLock::new();
+    let slot = LOADED.get_or_init(|| Mutex::new(None));
+    let mut guard = slot
+        .lock()
+        .map_err(|_| LlmError::Config("the embedded model's loader failed earlier".to_string()))?;
+    if let Some(m) = guard.as_ref() {
+        return Ok(m.clone());
+    }
+    let path = ensure_model(None, &mut |_| {}).map_err(|e| LlmError::Config(e.to_string()))?;
+    let model = LocalLlm::load(&path)?;
+    *guard = Some(model.clone());
+    Ok(model)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -387,23 +406,4 @@ mod tests {
         assert_eq!(seen.concat(), "go ");
         assert!(stopped);
     }
-}
-
-/// The embedded model at its default path, loaded once per process and shared (loading reads
-/// about 100 MB; every backend built from `local` uses the same weights). A missing model is
-/// fetched as `infoseeker model fetch` would (quietly: the playground owns the terminal).
-pub fn shared() -> Result<LocalLlm, LlmError> {
-    use std::sync::{Mutex, OnceLock};
-    static LOADED: OnceLock<Mutex<Option<LocalLlm>>> = OnceLock::new();
-    let slot = LOADED.get_or_init(|| Mutex::new(None));
-    let mut guard = slot
-        .lock()
-        .map_err(|_| LlmError::Config("the embedded model's loader failed earlier".to_string()))?;
-    if let Some(m) = guard.as_ref() {
-        return Ok(m.clone());
-    }
-    let path = ensure_model(None, &mut |_| {}).map_err(|e| LlmError::Config(e.to_string()))?;
-    let model = LocalLlm::load(&path)?;
-    *guard = Some(model.clone());
-    Ok(model)
 }
