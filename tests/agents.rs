@@ -9,14 +9,8 @@ use infoseeker::trace::{Event, NoteKind, Phase, StopReason};
 use serde_json::json;
 use std::sync::Arc;
 
-/// One task per family, plus the perturbed ones where the scripted plan must respect the truth.
-const TASKS: [TaskId; 5] = [
-    TaskId::ArmPerturbed,
-    TaskId::NavPerturbed,
-    TaskId::PaintWronglabel,
-    TaskId::StackSinglePerturbed,
-    TaskId::StackMultipleBasic,
-];
+/// Every configuration: each agent must reach a verdict (here, success) on all eleven.
+const TASKS: [TaskId; 11] = TaskId::ALL;
 
 /// A state-preserving probe for the seeking plan.
 fn probe(task: TaskId) -> &'static str {

@@ -18,7 +18,7 @@ pub struct PlayArgs {
     #[arg(long, default_value_t = 0)]
     pub instance: usize,
     /// The agent that plays (see `infoseeker list agents`).
-    #[arg(long, default_value = "bayes")]
+    #[arg(long, default_value = "infoseeker")]
     pub agent: String,
     /// The model for agents that need one (`none`, `human` for you answering, a model spec).
     #[arg(long)]
@@ -42,7 +42,7 @@ impl Default for PlayArgs {
         PlayArgs {
             task: "arm/perturbed".to_string(),
             instance: 0,
-            agent: "bayes".to_string(),
+            agent: "infoseeker".to_string(),
             model: None,
             theme: None,
             ascii: false,
