@@ -162,7 +162,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         generation: GenerationKey {
             temperature: args.model.temperature,
             max_tokens: args.model.max_tokens,
-            structured: args.model.wants_structured(),
+            structured: needs_model && args.model.wants_structured(),
         },
         prompts: prompts_hash(&prompts),
     };

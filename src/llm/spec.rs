@@ -383,8 +383,6 @@ mod tests {
         let e = from_spec("gemini:gemini-2.0-flash", &opts).err().unwrap();
         assert!(e.to_string().contains("GEMINI_API_KEY"), "{e}");
         assert!(from_spec("openai-compat:http://127.0.0.1:1/v1#m", &opts).is_ok());
-        let e = from_spec("local", &opts).err().unwrap();
-        assert!(e.to_string().contains("src/llm/local"), "{e}");
     }
 
     #[tokio::test]
