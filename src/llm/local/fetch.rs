@@ -221,13 +221,25 @@ fn fetch_with_pip(dir: &Path, part: &Path) -> Result<(), FetchError> {
                     "-d",
                 ])
                 .arg(&scratch)
-                .status();
+                // pip's own output would draw over the playground; its errors are kept.
+                .stdin(std::process::Stdio::null())
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .output();
             match status {
-                Ok(s) if s.success() => {
+                Ok(out) if out.status.success() => {
                     ok = true;
                     break;
                 }
-                Ok(s) => last = format!("`{program} download` exited with {s}"),
+                Ok(out) => {
+                    let err = String::from_utf8_lossy(&out.stderr);
+                    let tail: Vec<&str> = err.lines().rev().take(3).collect();
+                    last = format!(
+                        "`{program} download` exited with {}: {}",
+                        out.status,
+                        tail.into_iter().rev().collect::<Vec<_>>().join(" / ")
+                    );
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
                 Err(e) => last = format!("running {program}: {e}"),
             }
