@@ -62,6 +62,43 @@ fn tokenizer_matches_reference_ids() {
     }
 }
 
+/// The forward pass against plain f32 arithmetic over the dequantised weights (numpy, in
+/// `tests/data/make_logits_reference.py`): the same most likely token, the reference's top
+/// tokens near the top here, and their logits close (8-bit activations cost a little).
+#[test]
+fn logits_match_an_f32_reference() {
+    let Some((_turn, llm)) = llm() else { return };
+    let cases: Vec<Value> =
+        serde_json::from_str(include_str!("data/logits_reference.json")).expect("json");
+    assert_eq!(cases.len(), 3);
+    for case in cases {
+        let ids: Vec<u32> = serde_json::from_value(case["ids"].clone()).expect("ids");
+        let top: Vec<(usize, f32)> = serde_json::from_value(case["top"].clone()).expect("top");
+        let logits = llm.logits(&ids).expect("logits");
+        let mut order: Vec<usize> = (0..logits.len()).collect();
+        order.sort_by(|&a, &b| logits[b].total_cmp(&logits[a]));
+        let text = case["text"].as_str().unwrap_or_default();
+        assert_eq!(order[0], top[0].0, "most likely token after {text:?}");
+        let mut worst = 0f32;
+        for &(id, want) in &top {
+            worst = worst.max((logits[id] - want).abs());
+        }
+        assert!(
+            worst < LOGIT_TOLERANCE,
+            "logits of {text:?} differ by up to {worst}"
+        );
+        let ours: Vec<usize> = order[..5].to_vec();
+        let theirs: Vec<usize> = top.iter().take(10).map(|t| t.0).collect();
+        assert!(
+            ours.iter().all(|id| theirs.contains(id)),
+            "top 5 here {ours:?}, reference top 10 {theirs:?}"
+        );
+    }
+}
+
+/// How far a logit may be from the f32 reference (logits here range over about ±35).
+const LOGIT_TOLERANCE: f32 = 0.75;
+
 #[test]
 fn same_seed_same_answer_and_cache_does_not_change_it() {
     let Some((_turn, llm)) = llm() else { return };

@@ -1,20 +1,13 @@
 //! Speed benchmark of the embedded model: prompt reading and decoding, in tokens per second.
 //!
-//! `cargo run --release --bin llm_speed -- [--model PATH] [--decode q8|f32|stored]`
+//! `cargo run --release --bin llm_speed -- [--model PATH] [--threads N] [--runs N] [--gen-tokens N]`
 
-use clap::{Parser, ValueEnum};
-use infoseeker::llm::local::{self, DecodeWeights, LoadOptions, LocalLlm};
+use clap::Parser;
+use infoseeker::llm::local::{self, LoadOptions, LocalLlm};
 use infoseeker::llm::{Message, Request};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum Decode {
-    Q8,
-    F32,
-    Stored,
-}
 
 #[derive(Debug, Parser)]
 #[command(about = "Prompt and decode tokens/s of the embedded model")]
@@ -22,12 +15,9 @@ struct Args {
     /// The GGUF file (default: the installed model).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Weights used for one-token steps.
-    #[arg(long, value_enum, default_value = "q8")]
-    decode: Decode,
-    /// Read prompts with the one-token weights instead of f32 copies.
-    #[arg(long)]
-    no_f32_prefill: bool,
+    /// Threads for the model (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
     /// Tokens to generate per decode run.
     #[arg(long, default_value_t = 128)]
     gen_tokens: u32,
@@ -55,19 +45,18 @@ fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let path = local::ensure_model(args.model.as_deref(), &mut |m| eprintln!("{m}"))?;
     let opts = LoadOptions {
-        decode: match args.decode {
-            Decode::Q8 => DecodeWeights::Q8,
-            Decode::F32 => DecodeWeights::F32,
-            Decode::Stored => DecodeWeights::AsStored,
-        },
-        f32_prefill: !args.no_f32_prefill,
+        threads: args.threads,
         ..LoadOptions::default()
     };
     let t = Instant::now();
     let llm = LocalLlm::load_with(&path, opts)?;
     println!("load: {:.2} s ({:?})", t.elapsed().as_secs_f64(), opts);
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("threads available: {threads}");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!(
+        "threads: {} (cores: {cores}; AVX2 kernels: {})",
+        llm.threads(),
+        local::simd::has_avx2()
+    );
 
     let cancel = AtomicBool::new(false);
     let story = "The robot arm stands over a table with a red block, a blue block and a green \

@@ -6,16 +6,18 @@ pub mod chat_template;
 pub mod constrain;
 pub mod fetch;
 pub mod model;
+pub mod quant;
 pub mod sampler;
+pub mod simd;
 pub mod tokenizer;
 
 pub use fetch::{FetchError, default_model_path, ensure_model};
-pub use model::{DecodeWeights, LoadOptions};
+pub use model::LoadOptions;
 
 use super::{Llm, LlmError, Request, Response, TokenSink, Usage};
 use async_trait::async_trait;
 use constrain::{Constrainer, Next};
-use model::{KvCache, Model, Pass};
+use model::{KvCache, Model};
 use sampler::Sampler;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -116,6 +118,22 @@ impl LocalLlm {
         &self.engine.path
     }
 
+    /// The next-token logits after `tokens`, read from an empty cache (the shared prompt cache
+    /// is left alone): for tests and for looking at what the model would say.
+    pub fn logits(&self, tokens: &[u32]) -> Result<Vec<f32>, LlmError> {
+        let model = &self.engine.model;
+        let mut cache = model.new_cache().map_err(config_err)?;
+        model
+            .read_prompt(tokens, &mut cache)
+            .map(|(logits, _)| logits)
+            .map_err(config_err)
+    }
+
+    /// Threads the model's products run on.
+    pub fn threads(&self) -> usize {
+        self.engine.model.threads()
+    }
+
     /// Runs one request to the end on the calling thread. `on_text` receives the answer as it
     /// grows; `cancel` is checked between tokens.
     pub fn generate(
@@ -204,7 +222,7 @@ impl Engine {
             if produced < max_tokens {
                 logits = self
                     .model
-                    .forward(&[token], cache, Pass::Step)
+                    .forward(&[token], cache)
                     .inspect_err(|_| cache.truncate(0))
                     .map_err(config_err)?;
             }

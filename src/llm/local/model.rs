@@ -1,44 +1,61 @@
-//! SmolLM2's transformer (the llama architecture) over candle tensors: weights from the GGUF,
-//! a preallocated KV cache that keeps the longest shared prefix between calls, one forward pass.
+//! SmolLM2's transformer (the llama architecture) on the GGUF's own quantised weights: Q4_1
+//! and Q8_0 matrices multiplied by 8-bit activations (AVX2 where the CPU has it), rows shared
+//! out over a small thread pool, and a KV cache that keeps the longest shared prefix.
 //!
-//! Speed: candle 0.11 has no SIMD kernel for Q4_1, so the weights are re-encoded at load time —
-//! to Q8_0 for decoding one token at a time (matrix-vector products, memory bound) and to f32
-//! for reading prompts (matrix-matrix products through gemm, compute bound).
+//! Every output value is one block dot product over one token's activations, so a token's
+//! logits do not depend on how many tokens were read with it, nor on the number of threads.
 
+use super::quant::{Kind, QActs, QMatrix, QuantError};
+use super::simd::{dot_row, dot_rows};
 use candle_core::quantized::gguf_file::Content;
-use candle_core::quantized::{GgmlDType, QMatMul, QTensor};
-use candle_core::{DType, Device, Module, Tensor};
+use candle_core::quantized::{GgmlDType, QTensor};
+use candle_core::{Device, Tensor};
+use rayon::prelude::*;
 use std::io::{Read, Seek};
 
-type Result<T> = candle_core::Result<T>;
-
-/// How the weights used for one-token steps are stored.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DecodeWeights {
-    /// As in the file (Q4_1: no SIMD path in candle, slow).
-    AsStored,
-    /// Re-encoded to Q8_0 (candle's AVX2 kernel).
-    Q8,
-    /// Dequantised to f32.
-    F32,
+/// Why the model cannot be loaded or run.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{0}")]
+    File(#[from] candle_core::Error),
+    #[error("metadata `{0}` is missing or has the wrong type")]
+    Metadata(String),
+    #[error("architecture `{0}` is not supported (llama only)")]
+    Architecture(String),
+    #[error("tensor `{name}`: {source}")]
+    Tensor { name: String, source: QuantError },
+    #[error("tensor `{name}` has shape {got:?}, expected {want:?}")]
+    Shape {
+        name: String,
+        got: Vec<usize>,
+        want: Vec<usize>,
+    },
+    #[error("{need} tokens do not fit the context of {max}")]
+    Context { need: usize, max: usize },
+    #[error("a forward pass needs at least one token")]
+    NoTokens,
+    #[error("token {0} is outside the vocabulary")]
+    Token(u32),
+    #[error("cannot start the model's threads: {0}")]
+    Threads(String),
 }
 
-/// Choices made when loading the weights; the defaults are the fastest measured on x86-64.
+type Result<T> = std::result::Result<T, ModelError>;
+
+/// Choices made when loading the weights.
 #[derive(Clone, Copy, Debug)]
 pub struct LoadOptions {
-    pub decode: DecodeWeights,
-    /// Keep f32 copies of the weights for prompts of more than one token.
-    pub f32_prefill: bool,
-    /// Positions the KV cache holds (prompt plus answer).
+    /// Positions the KV cache may hold (prompt plus answer).
     pub max_context: usize,
+    /// Threads for matrix products and attention; 0 means one per core.
+    pub threads: usize,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
-            decode: DecodeWeights::Q8,
-            f32_prefill: true,
             max_context: 4096,
+            threads: 0,
         }
     }
 }
@@ -51,6 +68,7 @@ pub struct Config {
     pub n_head: usize,
     pub n_kv_head: usize,
     pub head_dim: usize,
+    pub n_ff: usize,
     pub rms_eps: f32,
     pub rope_base: f32,
     pub context_length: usize,
@@ -62,106 +80,75 @@ impl Config {
         let get = |k: &str| {
             ct.metadata
                 .get(k)
-                .ok_or_else(|| candle_core::Error::Msg(format!("metadata `{k}` is missing")))
+                .ok_or_else(|| ModelError::Metadata(k.into()))
         };
-        let arch = get("general.architecture")?.to_string()?.clone();
+        let arch = get("general.architecture")?
+            .to_string()
+            .map_err(|_| ModelError::Metadata("general.architecture".into()))?
+            .clone();
         if arch != "llama" {
-            candle_core::bail!("architecture `{arch}` is not supported (llama only)");
+            return Err(ModelError::Architecture(arch));
         }
-        let u = |k: &str| -> Result<usize> { Ok(get(k)?.to_u32()? as usize) };
+        let u = |k: &str| -> Result<usize> {
+            Ok(get(k)?
+                .to_u32()
+                .map_err(|_| ModelError::Metadata(k.into()))? as usize)
+        };
         let n_embd = u("llama.embedding_length")?;
-        let n_head = u("llama.attention.head_count")?;
-        let tokens = get("tokenizer.ggml.tokens")?.to_vec()?.len();
-        Ok(Config {
+        let n_head = u("llama.attention.head_count")?.max(1);
+        let tokens = get("tokenizer.ggml.tokens")?
+            .to_vec()
+            .map_err(|_| ModelError::Metadata("tokenizer.ggml.tokens".into()))?
+            .len();
+        let config = Config {
             n_layer: u("llama.block_count")?,
             n_embd,
             n_head,
-            n_kv_head: u("llama.attention.head_count_kv")?,
+            n_kv_head: u("llama.attention.head_count_kv")?.max(1),
             head_dim: n_embd / n_head,
-            rms_eps: get("llama.attention.layer_norm_rms_epsilon")?.to_f32()?,
+            n_ff: u("llama.feed_forward_length")?,
+            rms_eps: get("llama.attention.layer_norm_rms_epsilon")?
+                .to_f32()
+                .map_err(|_| {
+                    ModelError::Metadata("llama.attention.layer_norm_rms_epsilon".into())
+                })?,
             rope_base: get("llama.rope.freq_base")
-                .and_then(|v| v.to_f32())
+                .and_then(|v| {
+                    v.to_f32()
+                        .map_err(|_| ModelError::Metadata("llama.rope.freq_base".into()))
+                })
                 .unwrap_or(10_000.0),
             context_length: u("llama.context_length").unwrap_or(2048),
             vocab_size: tokens,
-        })
-    }
-}
-
-/// A weight matrix `[out, in]` with the forms needed for one-token steps and for prompts.
-struct Linear {
-    decode: QMatMul,
-    prefill: Option<Tensor>,
-}
-
-impl Linear {
-    /// Builds from one or more stored matrices stacked along the output dimension (fused
-    /// q/k/v or gate/up: one product instead of several).
-    fn new(parts: Vec<QTensor>, opts: &LoadOptions, dev: &Device) -> Result<Self> {
-        let keep_stored = parts.len() == 1 && opts.decode == DecodeWeights::AsStored;
-        let f32s = parts
-            .iter()
-            .map(|q| q.dequantize(dev))
-            .collect::<Result<Vec<_>>>()?;
-        let full = if f32s.len() == 1 {
-            f32s[0].clone()
-        } else {
-            Tensor::cat(&f32s, 0)?
         };
-        let decode = match (opts.decode, keep_stored) {
-            (_, true) => {
-                let mut parts = parts;
-                // keep_stored implies exactly one part.
-                match parts.pop() {
-                    Some(q) => QMatMul::from_qtensor(q)?,
-                    None => candle_core::bail!("no weight given"),
-                }
-            }
-            (DecodeWeights::F32, _) => QMatMul::Tensor(full.clone()),
-            (DecodeWeights::Q8 | DecodeWeights::AsStored, _) => {
-                QMatMul::from_qtensor(QTensor::quantize(&full, GgmlDType::Q8_0)?)?
-            }
-        };
-        Ok(Linear {
-            decode,
-            prefill: opts.f32_prefill.then_some(full),
-        })
-    }
-
-    /// `x`: `[t, in]` → `[t, out]`, with the prompt weights when reading a prompt.
-    fn forward(&self, x: &Tensor, pass: Pass) -> Result<Tensor> {
-        match (&self.prefill, pass) {
-            (Some(w), Pass::Prompt) => x.matmul(&w.t()?),
-            _ => self.decode.forward(x),
+        if !config.n_head.is_multiple_of(config.n_kv_head) || !config.head_dim.is_multiple_of(2) {
+            return Err(ModelError::Metadata("llama.attention.head_count_kv".into()));
         }
+        Ok(config)
     }
 }
 
 struct Layer {
-    attn_norm: Tensor,
-    qkv: Linear,
-    out: Linear,
-    ffn_norm: Tensor,
-    gate_up: Linear,
-    down: Linear,
+    attn_norm: Vec<f32>,
+    /// q, k and v stacked: one product instead of three.
+    qkv: QMatrix,
+    out: QMatrix,
+    ffn_norm: Vec<f32>,
+    /// gate and up stacked.
+    gate_up: QMatrix,
+    down: QMatrix,
 }
 
-/// Prompts are read in chunks of this many tokens at positions that are multiples of it, and
-/// only whole chunks are kept for reuse: a matrix product's rounding depends on how many rows
-/// it has, so this is what makes an answer independent of what the cache held before.
+/// Prompts are read in chunks of this many tokens, and only whole chunks at the start of the
+/// cache are reused by the next call; it bounds the scratch memory of one pass.
 pub const PROMPT_CHUNK: usize = 64;
 
-/// Which weights a forward pass uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Pass {
-    Prompt,
-    Step,
-}
-
-/// Keys and values of every position seen so far, per layer: `[1, kv_heads, max, head_dim]`.
+/// Keys and values of every position seen so far, per layer: `[position][kv_head][head_dim]`.
 pub struct KvCache {
-    k: Vec<Tensor>,
-    v: Vec<Tensor>,
+    k: Vec<Vec<f32>>,
+    v: Vec<Vec<f32>>,
+    /// Floats per position in one layer.
+    width: usize,
     /// The tokens whose keys and values are stored, in order.
     tokens: Vec<u32>,
     /// How many leading positions were read as whole prompt chunks (only those are reused).
@@ -180,8 +167,12 @@ impl KvCache {
 
     /// Forgets every position from `len` on.
     pub fn truncate(&mut self, len: usize) {
+        let len = len.min(self.tokens.len());
         self.tokens.truncate(len);
         self.from_prompts = self.from_prompts.min(len);
+        for kv in self.k.iter_mut().chain(self.v.iter_mut()) {
+            kv.truncate(len * self.width);
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -196,63 +187,117 @@ impl KvCache {
 /// The loaded network.
 pub struct Model {
     pub config: Config,
-    embed: Tensor,
+    embed: QMatrix,
+    /// The output head; `None` when it is the embedding matrix (tied, as in SmolLM2).
+    output: Option<QMatrix>,
     layers: Vec<Layer>,
-    norm: Tensor,
-    output: Linear,
-    cos: Tensor,
-    sin: Tensor,
+    norm: Vec<f32>,
+    /// Rotary tables `[position][head_dim / 2]`.
+    cos: Vec<f32>,
+    sin: Vec<f32>,
     max_context: usize,
-    device: Device,
+    pool: rayon::ThreadPool,
+}
+
+/// A tensor's values as f32 (norm weights).
+fn floats(t: &QTensor) -> Result<Vec<f32>> {
+    Ok(t.dequantize(&Device::Cpu)?
+        .flatten_all()?
+        .to_vec1::<f32>()?)
+}
+
+/// A weight matrix `[rows, cols]` in a form the kernels take: Q4_1 and Q8_0 as stored, any
+/// other type re-encoded to Q8_0.
+fn matrix(t: QTensor, name: &str, rows: usize, cols: usize) -> Result<QMatrix> {
+    let dims = t.shape().dims().to_vec();
+    if dims != [rows, cols] {
+        return Err(ModelError::Shape {
+            name: name.into(),
+            got: dims,
+            want: vec![rows, cols],
+        });
+    }
+    let (kind, t) = match t.dtype() {
+        GgmlDType::Q4_1 => (Kind::Q4_1, t),
+        GgmlDType::Q8_0 => (Kind::Q8_0, t),
+        _ => {
+            let f: Tensor = t.dequantize(&Device::Cpu)?;
+            (Kind::Q8_0, QTensor::quantize(&f, GgmlDType::Q8_0)?)
+        }
+    };
+    let bytes = t.data()?;
+    QMatrix::from_file_bytes(kind, rows, cols, &bytes).map_err(|source| ModelError::Tensor {
+        name: name.into(),
+        source,
+    })
 }
 
 impl Model {
     /// Reads the weights of a parsed GGUF.
     pub fn load<R: Read + Seek>(ct: &Content, reader: &mut R, opts: LoadOptions) -> Result<Self> {
         let dev = Device::Cpu;
-        let config = Config::from_gguf(ct)?;
+        let c = Config::from_gguf(ct)?;
         let mut t = |name: &str| ct.tensor(reader, name, &dev);
-        let embed_q = t("token_embd.weight")?;
-        let embed = embed_q.dequantize(&dev)?;
-        let norm = t("output_norm.weight")?.dequantize(&dev)?;
-        let output_q = match t("output.weight") {
-            Ok(w) => w,
+        let (e, hd) = (c.n_embd, c.head_dim);
+        let kv = c.n_kv_head * hd;
+        let embed = matrix(t("token_embd.weight")?, "token_embd", c.vocab_size, e)?;
+        let norm = floats(&t("output_norm.weight")?)?;
+        let output = match t("output.weight") {
+            Ok(w) => Some(matrix(w, "output", c.vocab_size, e)?),
             // Tied embeddings: the output head is the embedding matrix.
-            Err(_) => embed_q,
+            Err(_) => None,
         };
-        // The head only ever sees the last position: one-token form only.
-        let output = Linear::new(
-            vec![output_q],
-            &LoadOptions {
-                f32_prefill: false,
-                ..opts
-            },
-            &dev,
-        )?;
-        let mut layers = Vec::with_capacity(config.n_layer);
-        for i in 0..config.n_layer {
-            let mut w = |s: &str| t(&format!("blk.{i}.{s}.weight"));
+        let mut layers = Vec::with_capacity(c.n_layer);
+        for i in 0..c.n_layer {
+            let name = |s: &str| format!("blk.{i}.{s}.weight");
+            let mut w = |s: &str, rows: usize, cols: usize| {
+                let n = name(s);
+                matrix(t(&n)?, &n, rows, cols)
+            };
+            let stacked = |parts: Vec<QMatrix>, s: &str| {
+                QMatrix::stack(parts).map_err(|source| ModelError::Tensor {
+                    name: name(s),
+                    source,
+                })
+            };
+            let qkv = vec![
+                w("attn_q", c.n_head * hd, e)?,
+                w("attn_k", kv, e)?,
+                w("attn_v", kv, e)?,
+            ];
+            let gate_up = vec![w("ffn_gate", c.n_ff, e)?, w("ffn_up", c.n_ff, e)?];
+            let out = w("attn_output", e, c.n_head * hd)?;
+            let down = w("ffn_down", e, c.n_ff)?;
             layers.push(Layer {
-                attn_norm: w("attn_norm")?.dequantize(&dev)?,
-                qkv: Linear::new(vec![w("attn_q")?, w("attn_k")?, w("attn_v")?], &opts, &dev)?,
-                out: Linear::new(vec![w("attn_output")?], &opts, &dev)?,
-                ffn_norm: w("ffn_norm")?.dequantize(&dev)?,
-                gate_up: Linear::new(vec![w("ffn_gate")?, w("ffn_up")?], &opts, &dev)?,
-                down: Linear::new(vec![w("ffn_down")?], &opts, &dev)?,
+                attn_norm: floats(&t(&name("attn_norm"))?)?,
+                qkv: stacked(qkv, "attn_qkv")?,
+                out,
+                ffn_norm: floats(&t(&name("ffn_norm"))?)?,
+                gate_up: stacked(gate_up, "ffn_gate_up")?,
+                down,
             });
         }
-        let max_context = opts.max_context.min(config.context_length).max(16);
-        let (cos, sin) = rope_tables(config.head_dim, config.rope_base, max_context, &dev)?;
+        let max_context = opts.max_context.min(c.context_length).max(16);
+        let (cos, sin) = rope_tables(hd, c.rope_base, max_context);
+        let threads = match opts.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("local-model-{i}"))
+            .build()
+            .map_err(|e| ModelError::Threads(e.to_string()))?;
         Ok(Model {
-            config,
+            config: c,
             embed,
+            output,
             layers,
             norm,
-            output,
             cos,
             sin,
             max_context,
-            device: dev,
+            pool,
         })
     }
 
@@ -261,19 +306,18 @@ impl Model {
         self.max_context
     }
 
-    /// An empty cache sized for [`Model::max_context`].
+    /// Threads the products run on.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// An empty cache.
     pub fn new_cache(&self) -> Result<KvCache> {
         let c = &self.config;
-        let shape = (1, c.n_kv_head, self.max_context, c.head_dim);
-        let mut k = Vec::with_capacity(c.n_layer);
-        let mut v = Vec::with_capacity(c.n_layer);
-        for _ in 0..c.n_layer {
-            k.push(Tensor::zeros(shape, DType::F32, &self.device)?);
-            v.push(Tensor::zeros(shape, DType::F32, &self.device)?);
-        }
         Ok(KvCache {
-            k,
-            v,
+            k: vec![Vec::new(); c.n_layer],
+            v: vec![Vec::new(); c.n_layer],
+            width: c.n_kv_head * c.head_dim,
             tokens: Vec::new(),
             from_prompts: 0,
         })
@@ -283,7 +327,7 @@ impl Model {
     /// for the next token and how many prompt tokens came from the cache.
     pub fn read_prompt(&self, prompt: &[u32], cache: &mut KvCache) -> Result<(Vec<f32>, usize)> {
         if prompt.is_empty() {
-            candle_core::bail!("an empty prompt");
+            return Err(ModelError::NoTokens);
         }
         // At least one token is read, for fresh logits.
         let shared = cache.shared_prefix(prompt).min(prompt.len() - 1);
@@ -291,113 +335,252 @@ impl Model {
         cache.truncate(reused);
         let mut logits = Vec::new();
         for chunk in prompt[reused..].chunks(PROMPT_CHUNK) {
+            let whole = chunk.len() == PROMPT_CHUNK;
+            let at_boundary = cache.from_prompts == cache.len();
             logits = self
-                .forward(chunk, cache, Pass::Prompt)
+                .forward(chunk, cache)
                 .inspect_err(|_| cache.truncate(0))?;
+            if whole && at_boundary {
+                cache.from_prompts = cache.len();
+            }
         }
         Ok((logits, reused))
     }
 
     /// Feeds `tokens` after the cache's content; returns the logits for the next token.
-    pub fn forward(&self, tokens: &[u32], cache: &mut KvCache, pass: Pass) -> Result<Vec<f32>> {
+    pub fn forward(&self, tokens: &[u32], cache: &mut KvCache) -> Result<Vec<f32>> {
         let pos = cache.len();
         let t = tokens.len();
         if t == 0 {
-            candle_core::bail!("forward needs at least one token");
+            return Err(ModelError::NoTokens);
         }
         if pos + t > self.max_context {
-            candle_core::bail!(
-                "{} tokens do not fit the context of {}",
-                pos + t,
-                self.max_context
-            );
+            return Err(ModelError::Context {
+                need: pos + t,
+                max: self.max_context,
+            });
         }
-        let c = &self.config;
-        let ids = Tensor::new(tokens, &self.device)?;
-        let mut x = self.embed.index_select(&ids, 0)?;
-        let mask = if t > 1 {
-            Some(causal_mask(t, pos, &self.device)?)
-        } else {
-            None
-        };
-        let cos = self.cos.narrow(0, pos, t)?;
-        let sin = self.sin.narrow(0, pos, t)?;
-        let (nh, nkv, hd) = (c.n_head, c.n_kv_head, c.head_dim);
-        let rep = nh / nkv;
-        let scale = 1.0 / (hd as f64).sqrt();
-        for (li, layer) in self.layers.iter().enumerate() {
-            let h = candle_nn::ops::rms_norm(&x, &layer.attn_norm, c.rms_eps)?;
-            let qkv = layer.qkv.forward(&h, pass)?;
-            let heads = |from: usize, n: usize| -> Result<Tensor> {
-                qkv.narrow(1, from * hd, n * hd)?
-                    .reshape((t, n, hd))?
-                    .transpose(0, 1)?
-                    .unsqueeze(0)?
-                    .contiguous()
-            };
-            let q = candle_nn::rotary_emb::rope_i(&heads(0, nh)?, &cos, &sin)?;
-            let k = candle_nn::rotary_emb::rope_i(&heads(nh, nkv)?, &cos, &sin)?;
-            let v = heads(nh + nkv, nkv)?;
-            cache.k[li].slice_set(&k, 2, pos)?;
-            cache.v[li].slice_set(&v, 2, pos)?;
-            let keys = cache.k[li].narrow(2, 0, pos + t)?;
-            let values = cache.v[li].narrow(2, 0, pos + t)?;
-            // Grouped-query attention: the `rep` query heads of one key head share a product.
-            let q = q.reshape((1, nkv, rep * t, hd))?;
-            let mut att = (q.matmul(&keys.t()?)? * scale)?;
-            if let Some(m) = &mask {
-                att = att
-                    .reshape((1, nkv, rep, t, pos + t))?
-                    .broadcast_add(m)?
-                    .reshape((1, nkv, rep * t, pos + t))?;
-            }
-            let att = candle_nn::ops::softmax_last_dim(&att)?;
-            let y = att
-                .matmul(&values)?
-                .reshape((nh, t, hd))?
-                .transpose(0, 1)?
-                .reshape((t, nh * hd))?;
-            x = (layer.out.forward(&y, pass)? + &x)?;
-            let h = candle_nn::ops::rms_norm(&x, &layer.ffn_norm, c.rms_eps)?;
-            let gu = layer.gate_up.forward(&h, pass)?;
-            let ff = gu.dim(1)? / 2;
-            let act = (candle_nn::ops::silu(&gu.narrow(1, 0, ff)?)? * gu.narrow(1, ff, ff)?)?;
-            x = (layer.down.forward(&act, pass)? + &x)?;
+        if let Some(&bad) = tokens.iter().find(|&&id| id as usize >= self.embed.rows) {
+            return Err(ModelError::Token(bad));
         }
+        let logits = self.pool.install(|| self.pass(tokens, pos, cache));
         cache.tokens.extend_from_slice(tokens);
-        if pass == Pass::Prompt && cache.from_prompts == pos && pos.is_multiple_of(PROMPT_CHUNK) {
-            cache.from_prompts = cache.tokens.len() / PROMPT_CHUNK * PROMPT_CHUNK;
+        Ok(logits)
+    }
+
+    /// One pass over `tokens` at positions `pos..`; appends their keys and values to `cache`.
+    fn pass(&self, tokens: &[u32], pos: usize, cache: &mut KvCache) -> Vec<f32> {
+        let c = &self.config;
+        let (t, e, hd) = (tokens.len(), c.n_embd, c.head_dim);
+        let (nh, nkv) = (c.n_head, c.n_kv_head);
+        let (qw, kvw) = (nh * hd, nkv * hd);
+        let mut x = vec![0f32; t * e];
+        for (row, &id) in x.chunks_exact_mut(e).zip(tokens) {
+            self.embed.dequantize_row(id as usize, row);
         }
-        let last = x.narrow(0, t - 1, 1)?;
-        let last = candle_nn::ops::rms_norm(&last, &self.norm, c.rms_eps)?;
-        self.output
-            .forward(&last, Pass::Step)?
-            .squeeze(0)?
-            .to_vec1::<f32>()
+        let mut h = vec![0f32; t * e];
+        let mut acts = QActs::default();
+        let mut qkv = Vec::new();
+        let mut y = vec![0f32; t * qw];
+        let mut proj = Vec::new();
+        let mut ff = vec![0f32; t * c.n_ff];
+        for (li, layer) in self.layers.iter().enumerate() {
+            rms_norm(&x, &layer.attn_norm, c.rms_eps, &mut h);
+            acts.quantize(&h, t, e);
+            matmul(&layer.qkv, &acts, &mut qkv);
+            let (keys, values) = (&mut cache.k[li], &mut cache.v[li]);
+            for (j, row) in qkv.chunks_exact_mut(qw + 2 * kvw).enumerate() {
+                let (cos, sin) = self.rope_at(pos + j);
+                let (q, kv) = row.split_at_mut(qw);
+                q.chunks_exact_mut(hd).for_each(|v| rope(v, cos, sin));
+                let (k, v) = kv.split_at_mut(kvw);
+                k.chunks_exact_mut(hd).for_each(|v| rope(v, cos, sin));
+                keys.extend_from_slice(k);
+                values.extend_from_slice(v);
+            }
+            attention(&qkv, keys, values, pos, c, &mut y);
+            acts.quantize(&y, t, qw);
+            matmul(&layer.out, &acts, &mut proj);
+            add(&mut x, &proj);
+            rms_norm(&x, &layer.ffn_norm, c.rms_eps, &mut h);
+            acts.quantize(&h, t, e);
+            matmul(&layer.gate_up, &acts, &mut proj);
+            for (gu, out) in proj
+                .chunks_exact(2 * c.n_ff)
+                .zip(ff.chunks_exact_mut(c.n_ff))
+            {
+                let (g, u) = gu.split_at(c.n_ff);
+                for ((o, &g), &u) in out.iter_mut().zip(g).zip(u) {
+                    *o = g / (1.0 + (-g).exp()) * u;
+                }
+            }
+            acts.quantize(&ff, t, c.n_ff);
+            matmul(&layer.down, &acts, &mut proj);
+            add(&mut x, &proj);
+        }
+        let last = &x[(t - 1) * e..];
+        rms_norm(last, &self.norm, c.rms_eps, &mut h[..e]);
+        acts.quantize(&h[..e], 1, e);
+        let mut logits = Vec::new();
+        matmul(
+            self.output.as_ref().unwrap_or(&self.embed),
+            &acts,
+            &mut logits,
+        );
+        logits
+    }
+
+    fn rope_at(&self, p: usize) -> (&[f32], &[f32]) {
+        let half = self.config.head_dim / 2;
+        (
+            &self.cos[p * half..(p + 1) * half],
+            &self.sin[p * half..(p + 1) * half],
+        )
     }
 }
 
-/// Additive mask `[t, pos + t]`: 0 where a query may look, −∞ at later positions.
-fn causal_mask(t: usize, pos: usize, dev: &Device) -> Result<Tensor> {
-    let total = pos + t;
-    let data: Vec<f32> = (0..t)
-        .flat_map(|i| (0..total).map(move |j| if j <= pos + i { 0.0 } else { f32::NEG_INFINITY }))
-        .collect();
-    Tensor::from_vec(data, (t, total), dev)
+/// Rows of output handled by one task of the pool, at least.
+const MIN_ROWS_PER_TASK: usize = 16;
+
+/// `out[t][rows] = a[t] · w[rows]`: the weight rows are shared out over the pool, and each
+/// task multiplies its rows with every activation row while they are in cache.
+fn matmul(w: &QMatrix, a: &QActs, out: &mut Vec<f32>) {
+    debug_assert_eq!(w.cols, a.cols);
+    let (rows, t) = (w.rows, a.rows);
+    let per_task = rows
+        .div_ceil(rayon::current_num_threads() * 4)
+        .max(MIN_ROWS_PER_TASK);
+    out.clear();
+    out.resize(rows * t, 0.0);
+    if t == 1 {
+        out.par_chunks_mut(per_task)
+            .enumerate()
+            .for_each(|(task, o)| {
+                for (i, y) in o.iter_mut().enumerate() {
+                    *y = dot_row(w, task * per_task + i, a, 0);
+                }
+            });
+        return;
+    }
+    let mut by_row = vec![0f32; rows * t];
+    by_row
+        .par_chunks_mut(per_task * t)
+        .enumerate()
+        .for_each_init(Vec::new, |scratch, (task, o)| {
+            for (i, ys) in o.chunks_exact_mut(t).enumerate() {
+                dot_rows(w, task * per_task + i, a, ys, scratch);
+            }
+        });
+    for (r, ys) in by_row.chunks_exact(t).enumerate() {
+        for (j, &y) in ys.iter().enumerate() {
+            out[j * rows + r] = y;
+        }
+    }
 }
 
-/// Rotary tables `[max, head_dim / 2]` (the interleaved llama convention of GGUF files).
-fn rope_tables(head_dim: usize, base: f32, max: usize, dev: &Device) -> Result<(Tensor, Tensor)> {
+/// Causal grouped-query attention of the `t` query rows of `qkv` (positions `pos..pos + t`)
+/// over the cached keys and values of positions `0..=` each query's own; one task per
+/// (query, head).
+fn attention(qkv: &[f32], keys: &[f32], values: &[f32], pos: usize, c: &Config, y: &mut [f32]) {
+    let (nh, hd) = (c.n_head, c.head_dim);
+    let kvw = c.n_kv_head * hd;
+    let row = nh * hd + 2 * kvw;
+    let rep = nh / c.n_kv_head;
+    let scale = 1.0 / (hd as f32).sqrt();
+    y.par_chunks_mut(hd)
+        .enumerate()
+        .for_each_init(Vec::new, |scores: &mut Vec<f32>, (i, out)| {
+            let (j, head) = (i / nh, i % nh);
+            let q = &qkv[j * row + head * hd..][..hd];
+            let off = (head / rep) * hd;
+            let n = pos + j + 1;
+            scores.clear();
+            scores.extend(
+                keys.chunks_exact(kvw)
+                    .take(n)
+                    .map(|k| dot(q, &k[off..off + hd]) * scale),
+            );
+            softmax(scores);
+            out.fill(0.0);
+            for (v, &p) in values.chunks_exact(kvw).zip(scores.iter()) {
+                for (o, &x) in out.iter_mut().zip(&v[off..off + hd]) {
+                    *o += p * x;
+                }
+            }
+        });
+}
+
+/// A dot product with eight running sums (the compiler keeps them in vector registers).
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+fn softmax(x: &mut [f32]) {
+    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut sum = 0.0;
+    for v in x.iter_mut() {
+        *v = (*v - max).exp();
+        sum += *v;
+    }
+    let inv = 1.0 / sum;
+    x.iter_mut().for_each(|v| *v *= inv);
+}
+
+fn add(x: &mut [f32], y: &[f32]) {
+    x.iter_mut().zip(y).for_each(|(a, b)| *a += b);
+}
+
+/// Root-mean-square normalisation of each row of `x`, times the weight `w`.
+fn rms_norm(x: &[f32], w: &[f32], eps: f32, out: &mut [f32]) {
+    let n = w.len();
+    for (row, o) in x.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+        let ms = row.iter().map(|v| v * v).sum::<f32>() / n as f32;
+        let inv = 1.0 / (ms + eps).sqrt();
+        for ((o, &v), &g) in o.iter_mut().zip(row).zip(w) {
+            *o = v * inv * g;
+        }
+    }
+}
+
+/// Rotates the pairs `(v[2i], v[2i + 1])` of one head (the interleaved llama convention of
+/// GGUF files).
+fn rope(v: &mut [f32], cos: &[f32], sin: &[f32]) {
+    for ((pair, &c), &s) in v.chunks_exact_mut(2).zip(cos).zip(sin) {
+        let (a, b) = (pair[0], pair[1]);
+        pair[0] = a * c - b * s;
+        pair[1] = a * s + b * c;
+    }
+}
+
+/// Rotary tables `[max][head_dim / 2]`.
+fn rope_tables(head_dim: usize, base: f32, max: usize) -> (Vec<f32>, Vec<f32>) {
     let inv: Vec<f32> = (0..head_dim)
         .step_by(2)
         .map(|i| 1.0 / base.powf(i as f32 / head_dim as f32))
         .collect();
-    let inv = Tensor::from_vec(inv, (1, head_dim / 2), dev)?;
-    let pos = Tensor::arange(0u32, max as u32, dev)?
-        .to_dtype(DType::F32)?
-        .reshape((max, 1))?;
-    let freqs = pos.broadcast_mul(&inv)?;
-    Ok((freqs.cos()?, freqs.sin()?))
+    let mut cos = Vec::with_capacity(max * inv.len());
+    let mut sin = Vec::with_capacity(max * inv.len());
+    for p in 0..max {
+        for &f in &inv {
+            let a = p as f32 * f;
+            cos.push(a.cos());
+            sin.push(a.sin());
+        }
+    }
+    (cos, sin)
 }
 
 #[cfg(test)]
@@ -405,20 +588,56 @@ mod tests {
     use super::*;
 
     #[test]
-    fn mask_hides_later_positions_only() {
-        let m = causal_mask(2, 1, &Device::Cpu).and_then(|m| m.to_vec2::<f32>());
-        let m = m.expect("mask");
-        assert_eq!(m[0], vec![0.0, 0.0, f32::NEG_INFINITY]);
-        assert_eq!(m[1], vec![0.0, 0.0, 0.0]);
+    fn rope_tables_start_at_identity() {
+        let (cos, sin) = rope_tables(4, 10_000.0, 3);
+        assert_eq!(&cos[..2], &[1.0, 1.0]);
+        assert_eq!(&sin[..2], &[0.0, 0.0]);
+        assert!((sin[2] - 1f32.sin()).abs() < 1e-6);
+        assert!((cos[3] - (0.01f32).cos()).abs() < 1e-6);
     }
 
     #[test]
-    fn rope_tables_start_at_identity() {
-        let (cos, sin) = rope_tables(4, 10_000.0, 3, &Device::Cpu).expect("tables");
-        let cos = cos.to_vec2::<f32>().expect("cos");
-        let sin = sin.to_vec2::<f32>().expect("sin");
-        assert_eq!(cos[0], vec![1.0, 1.0]);
-        assert_eq!(sin[0], vec![0.0, 0.0]);
-        assert!((sin[1][0] - 1f32.sin()).abs() < 1e-6);
+    fn softmax_and_norm_behave() {
+        let mut s = vec![1.0, 1.0, f32::NEG_INFINITY];
+        softmax(&mut s);
+        assert_eq!(s, vec![0.5, 0.5, 0.0]);
+        let mut out = vec![0.0; 2];
+        rms_norm(&[3.0, 4.0], &[1.0, 2.0], 0.0, &mut out);
+        let inv = 1.0 / 12.5f32.sqrt();
+        assert!((out[0] - 3.0 * inv).abs() < 1e-6 && (out[1] - 8.0 * inv).abs() < 1e-6);
+    }
+
+    #[test]
+    fn matmul_is_the_same_for_one_row_or_many_and_on_any_pool() {
+        let (rows, cols, t) = (70, 64, 3);
+        let x: Vec<f32> = (0..rows * cols)
+            .map(|i| ((i * 7919) % 61) as f32 / 30.0 - 1.0)
+            .collect();
+        let w = QMatrix::quantize_q4_1(rows, cols, &x).expect("quantize");
+        let v: Vec<f32> = (0..t * cols)
+            .map(|i| ((i * 104_729) % 37) as f32 / 18.0 - 1.0)
+            .collect();
+        let mut all = QActs::default();
+        all.quantize(&v, t, cols);
+        let run = |threads: usize, a: &QActs| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            let mut out = Vec::new();
+            pool.install(|| matmul(&w, a, &mut out));
+            out
+        };
+        let many = run(2, &all);
+        assert_eq!(many, run(1, &all));
+        for j in 0..t {
+            let mut one = QActs::default();
+            one.quantize(&v[j * cols..(j + 1) * cols], 1, cols);
+            assert_eq!(
+                run(3, &one),
+                many[j * rows..(j + 1) * rows].to_vec(),
+                "row {j}"
+            );
+        }
     }
 }

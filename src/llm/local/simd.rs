@@ -1,0 +1,301 @@
+//! AVX2 forms of the block dot products of `quant.rs` (x86-64, chosen at run time when the CPU
+//! has AVX2 and FMA), and the dispatch that picks them or the portable ones.
+
+use super::quant::{self, Kind, QActs, QMatrix};
+
+/// Whether the AVX2 kernels run on this CPU: AVX2, FMA and F16C (checked once).
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static HAS: OnceLock<bool> = OnceLock::new();
+        *HAS.get_or_init(|| {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+                && std::arch::is_x86_feature_detected!("f16c")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Row `r` of `w` times row `t` of `a`.
+pub fn dot_row(w: &QMatrix, r: usize, a: &QActs, t: usize) -> f32 {
+    let n = w.row_blocks();
+    let (wb, ab) = (r * n, t * a.row_blocks());
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above), all these functions need.
+        return unsafe {
+            match w.kind {
+                Kind::Q4_1 => avx2::dot_q4_1(w, wb, a, ab, n),
+                Kind::Q8_0 => avx2::dot_q8_0(w, wb, a, ab, n),
+            }
+        };
+    }
+    match w.kind {
+        Kind::Q4_1 => quant::dot_q4_1(w, wb, a, ab, n),
+        Kind::Q8_0 => quant::dot_q8_0(w, wb, a, ab, n),
+    }
+}
+
+/// Row `r` of `w` times every row of `a`, into `out[..a.rows]`; the same values as
+/// [`dot_row`] for each row, with the weights widened once (`scratch` keeps the buffer).
+pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32], scratch: &mut Vec<u8>) {
+    let n = w.row_blocks();
+    let wb = r * n;
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() && w.kind == Kind::Q4_1 {
+        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above), all these functions need.
+        unsafe {
+            avx2::unpack_q4_1(w, wb, n, scratch);
+            for (t, y) in out.iter_mut().enumerate().take(a.rows) {
+                *y = avx2::dot_q4_1_unpacked(scratch, w, wb, a, t * a.row_blocks(), n);
+            }
+        }
+        return;
+    }
+    let _ = scratch;
+    for (t, y) in out.iter_mut().enumerate().take(a.rows) {
+        *y = dot_row(w, r, a, t);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::super::quant::{BLOCK, QActs, QMatrix, f16};
+    use std::arch::x86_64::*;
+
+    /// Eight f16 scales from `x[at..at + 8]` as f32 lanes (panics when out of range).
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn halves(x: &[f16], at: usize) -> __m256 {
+        let eight = &x[at..at + 8];
+        // SAFETY: `eight` holds eight f16 values, 16 bytes, which is what the load reads.
+        _mm256_cvtph_ps(unsafe { _mm_loadu_si128(eight.as_ptr().cast()) })
+    }
+
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn hsum(v: __m256) -> f32 {
+        let lo = _mm256_castps256_ps128(v);
+        let hi = _mm256_extractf128_ps::<1>(v);
+        let s = _mm_add_ps(lo, hi);
+        let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+        let s = _mm_add_ss(s, _mm_movehdup_ps(s));
+        _mm_cvtss_f32(s)
+    }
+
+    /// The eight block sums of `p[0..8]` (each the sum of its eight lanes) as one vector.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn block_sums(p: [__m256i; 8]) -> __m256i {
+        let s01 = _mm256_hadd_epi32(p[0], p[1]);
+        let s23 = _mm256_hadd_epi32(p[2], p[3]);
+        let s45 = _mm256_hadd_epi32(p[4], p[5]);
+        let s67 = _mm256_hadd_epi32(p[6], p[7]);
+        let s0123 = _mm256_hadd_epi32(s01, s23);
+        let s4567 = _mm256_hadd_epi32(s45, s67);
+        let lo = _mm256_permute2x128_si256::<0x20>(s0123, s4567);
+        let hi = _mm256_permute2x128_si256::<0x31>(s0123, s4567);
+        _mm256_add_epi32(lo, hi)
+    }
+
+    /// 32 Q4_1 nibbles widened to bytes: low nibbles are elements 0..16, high ones 16..32.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn nibbles(q: __m128i) -> __m256i {
+        let both = _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(q), _mm_srli_epi16::<4>(q));
+        _mm256_and_si256(both, _mm256_set1_epi8(0x0F))
+    }
+
+    /// Eight lanes of `Σ_j q_w q_a` for one block (`maddubs`: unsigned × signed bytes).
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn products(w: __m256i, a: __m256i) -> __m256i {
+        _mm256_madd_epi16(_mm256_maddubs_epi16(w, a), _mm256_set1_epi16(1))
+    }
+
+    /// Q4_1 weights · 8-bit activations over blocks `wb..wb+n` of `w` and `ab..ab+n` of `a`
+    /// (out-of-range blocks panic), the nibbles widened as they are read.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn dot_q4_1(w: &QMatrix, wb: usize, a: &QActs, ab: usize, n: usize) -> f32 {
+        let wq = &w.qs[wb * BLOCK / 2..(wb + n) * BLOCK / 2];
+        // SAFETY: `wq` holds `n` blocks of 16 bytes and `b < n`; loadu needs no alignment.
+        let load = |b: usize| unsafe { _mm_loadu_si128(wq.as_ptr().add(b * BLOCK / 2).cast()) };
+        q4_1_core(|b| nibbles(load(b)), w, wb, a, ab, n)
+    }
+
+    /// The same product from a row widened once by [`unpack_q4_1`] (for many activation
+    /// rows); bit for bit the same result as [`dot_q4_1`].
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn dot_q4_1_unpacked(
+        unpacked: &[u8],
+        w: &QMatrix,
+        wb: usize,
+        a: &QActs,
+        ab: usize,
+        n: usize,
+    ) -> f32 {
+        let u = &unpacked[..n * BLOCK];
+        // SAFETY: `u` holds `n` blocks of 32 bytes and `b < n`.
+        let load = |b: usize| unsafe { _mm256_loadu_si256(u.as_ptr().add(b * BLOCK).cast()) };
+        q4_1_core(load, w, wb, a, ab, n)
+    }
+
+    /// Widens the nibbles of blocks `wb..wb+n` of `w` to one byte each, 32 per block.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn unpack_q4_1(w: &QMatrix, wb: usize, n: usize, out: &mut Vec<u8>) {
+        let wq = &w.qs[wb * BLOCK / 2..(wb + n) * BLOCK / 2];
+        out.clear();
+        out.resize(n * BLOCK, 0);
+        for (src, dst) in wq.chunks_exact(BLOCK / 2).zip(out.chunks_exact_mut(BLOCK)) {
+            // SAFETY: `src` is 16 bytes and `dst` 32, what the load and the store touch.
+            unsafe {
+                let v = nibbles(_mm_loadu_si128(src.as_ptr().cast()));
+                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v);
+            }
+        }
+    }
+
+    /// The Q4_1 product given the widened weights of each block (`wv(b)`, `b < n`). Eight
+    /// blocks at a time: their integer sums are gathered into one vector and scaled by eight
+    /// `d_w d_a` at once; the offsets `m_w s_a` are one more product of vectors.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    #[inline]
+    fn q4_1_core<W: Fn(usize) -> __m256i>(
+        wv: W,
+        w: &QMatrix,
+        wb: usize,
+        a: &QActs,
+        ab: usize,
+        n: usize,
+    ) -> f32 {
+        let aq = &a.qs[ab * BLOCK..(ab + n) * BLOCK];
+        let (wd, wm) = (&w.d[wb..wb + n], &w.m[wb..wb + n]);
+        let (ad, as_) = (&a.d[ab..ab + n], &a.s[ab..ab + n]);
+        // SAFETY (every load below): `aq` holds `n` blocks of 32 bytes and `ad`, `as_` `n`
+        // floats (sliced above); each load reads block `b < n` or the eight floats from `b0`
+        // with `b0 + 8 <= n`; loadu has no alignment requirement.
+        let load_a = |b: usize| unsafe { _mm256_loadu_si256(aq.as_ptr().add(b * BLOCK).cast()) };
+        let mut acc = _mm256_setzero_ps();
+        let mut offsets = _mm256_setzero_ps();
+        let groups = n / 8;
+        for g in 0..groups {
+            let b0 = g * 8;
+            let p: [__m256i; 8] = std::array::from_fn(|k| products(wv(b0 + k), load_a(b0 + k)));
+            let sums = _mm256_cvtepi32_ps(block_sums(p));
+            let (da, sa) = unsafe {
+                (
+                    _mm256_loadu_ps(ad.as_ptr().add(b0)),
+                    _mm256_loadu_ps(as_.as_ptr().add(b0)),
+                )
+            };
+            acc = _mm256_fmadd_ps(sums, _mm256_mul_ps(halves(wd, b0), da), acc);
+            offsets = _mm256_fmadd_ps(halves(wm, b0), sa, offsets);
+        }
+        let mut rest = 0f32;
+        for b in groups * 8..n {
+            let sums = _mm256_cvtepi32_ps(products(wv(b), load_a(b)));
+            rest += hsum(sums) * wd[b].to_f32() * ad[b] + wm[b].to_f32() * as_[b];
+        }
+        hsum(_mm256_add_ps(acc, offsets)) + rest
+    }
+
+    /// Q8_0 weights: signed × signed through `maddubs` by moving the weights' signs onto the
+    /// activations (|w| · sign(w)·a); grouped as in [`dot_q4_1`].
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn dot_q8_0(w: &QMatrix, wb: usize, a: &QActs, ab: usize, n: usize) -> f32 {
+        let wq = &w.qs[wb * BLOCK..(wb + n) * BLOCK];
+        let aq = &a.qs[ab * BLOCK..(ab + n) * BLOCK];
+        let (wd, ad) = (&w.d[wb..wb + n], &a.d[ab..ab + n]);
+        // SAFETY (every load below): both byte slices hold `n` blocks of 32 and `ad` `n`
+        // floats (sliced above); loads read block `b < n` or floats `b0..b0 + 8` with
+        // `b0 + 8 <= n`.
+        let load =
+            |q: &[i8], b: usize| unsafe { _mm256_loadu_si256(q.as_ptr().add(b * BLOCK).cast()) };
+        let signed = |b: usize| {
+            let (wv, av) = (load(wq_i8(wq), b), load(aq, b));
+            products(_mm256_sign_epi8(wv, wv), _mm256_sign_epi8(av, wv))
+        };
+        let mut acc = _mm256_setzero_ps();
+        let groups = n / 8;
+        for g in 0..groups {
+            let b0 = g * 8;
+            let p: [__m256i; 8] = std::array::from_fn(|k| signed(b0 + k));
+            let sums = _mm256_cvtepi32_ps(block_sums(p));
+            let da = unsafe { _mm256_loadu_ps(ad.as_ptr().add(b0)) };
+            acc = _mm256_fmadd_ps(sums, _mm256_mul_ps(halves(wd, b0), da), acc);
+        }
+        let mut rest = 0f32;
+        for b in groups * 8..n {
+            rest += hsum(_mm256_cvtepi32_ps(signed(b))) * wd[b].to_f32() * ad[b];
+        }
+        hsum(acc) + rest
+    }
+
+    /// The weight bytes seen as signed (Q8_0 stores signed bytes).
+    fn wq_i8(q: &[u8]) -> &[i8] {
+        // SAFETY: u8 and i8 have the same size and alignment, and every bit pattern is valid
+        // for both.
+        unsafe { std::slice::from_raw_parts(q.as_ptr().cast(), q.len()) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::llm::local::quant::{BLOCK, f16};
+
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                ((s >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * 6.0
+            })
+            .collect()
+    }
+
+    /// Extreme bytes too: -128 activations never occur (quantisation stops at ±127), but
+    /// -128 weights can come from a file.
+    fn q8_matrix(rows: usize, cols: usize) -> QMatrix {
+        let blocks = rows * cols / BLOCK;
+        QMatrix {
+            kind: Kind::Q8_0,
+            rows,
+            cols,
+            d: (0..blocks)
+                .map(|i| f16::from_f32(0.01 + i as f32 * 1e-3))
+                .collect(),
+            m: Vec::new(),
+            qs: (0..rows * cols).map(|i| (i * 37 % 256) as u8).collect(),
+        }
+    }
+
+    #[test]
+    fn dispatch_agrees_with_the_portable_products() {
+        let (rows, cols) = (5, 576);
+        let w4 = QMatrix::quantize_q4_1(rows, cols, &values(rows * cols, 3)).expect("q4");
+        let w8 = q8_matrix(rows, cols);
+        let mut a = QActs::default();
+        a.quantize(&values(2 * cols, 5), 2, cols);
+        let n = cols / BLOCK;
+        for r in 0..rows {
+            for t in 0..2 {
+                let fast4 = dot_row(&w4, r, &a, t);
+                let slow4 = quant::dot_q4_1(&w4, r * n, &a, t * n, n);
+                assert!(
+                    (fast4 - slow4).abs() <= 1e-4 * (1.0 + slow4.abs()),
+                    "{fast4} {slow4}"
+                );
+                let mut many = [0f32; 2];
+                dot_rows(&w4, r, &a, &mut many, &mut Vec::new());
+                assert_eq!(many[t], fast4, "one row at a time or many");
+                let fast8 = dot_row(&w8, r, &a, t);
+                let slow8 = quant::dot_q8_0(&w8, r * n, &a, t * n, n);
+                assert!(
+                    (fast8 - slow8).abs() <= 1e-4 * (1.0 + slow8.abs()),
+                    "{fast8} {slow8}"
+                );
+            }
+        }
+    }
+}
