@@ -93,42 +93,56 @@ fn main() -> anyhow::Result<()> {
         prompt_total as f64 / prompt_cpu
     );
 
-    let mut decode_rates = Vec::new();
-    let mut produced = 0;
-    let mut decode_cpu = 0.0;
-    let mut decode_total = 0usize;
+    let short = "Write a long story about a robot arm that learns to stack blocks.".to_string();
+    decode(&llm, &args, &cancel, "decode", short)?;
+    // Agents' prompts run to one or two thousand tokens: decoding there also pays attention
+    // over the whole context.
+    let long = story.repeat(16) + "Now write a long story about this robot arm.";
+    decode(&llm, &args, &cancel, "decode after a long prompt", long)?;
+    Ok(())
+}
+
+/// Decodes `gen_tokens` sampled tokens after `prompt`, `runs` times, and prints the rates.
+fn decode(
+    llm: &LocalLlm,
+    args: &Args,
+    cancel: &AtomicBool,
+    label: &str,
+    prompt: String,
+) -> anyhow::Result<()> {
+    let mut rates = Vec::new();
+    let (mut produced, mut context) = (0, 0);
+    let (mut cpu, mut total) = (0.0, 0usize);
     for run in 0..args.runs {
         llm.clear_cache();
         let req = Request {
-            messages: vec![Message::user(
-                "Write a long story about a robot arm that learns to stack blocks.",
-            )],
+            messages: vec![Message::user(prompt.clone())],
             max_tokens: Some(args.gen_tokens),
             temperature: Some(0.8),
             seed: Some(run as u64),
             ..Request::default()
         };
         let cpu0 = cpu_seconds();
-        let g = llm.generate(&req, &mut |_| {}, &cancel)?;
+        let g = llm.generate(&req, &mut |_| {}, cancel)?;
         if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
-            // The prompt's share is small next to the answer's; it is counted in.
-            decode_cpu += b - a;
+            // The prompt's CPU time is counted in: per CPU-second is a lower bound.
+            cpu += b - a;
         }
-        decode_total += g.output_tokens;
+        total += g.output_tokens;
         produced = g.output_tokens;
+        context = g.prompt_tokens;
         if g.output_tokens > 1 {
-            decode_rates.push((g.output_tokens - 1) as f64 / (g.decode_ms / 1e3));
+            rates.push((g.output_tokens - 1) as f64 / (g.decode_ms / 1e3));
         }
     }
-    if decode_rates.is_empty() {
-        println!("decode: the model stopped after one token");
+    if rates.is_empty() {
+        println!("{label}: the model stopped after one token");
     } else {
         println!(
-            "decode: {:.1} tokens/s (median of {}, {} tokens in the last run; {:.1} tokens per CPU-second)",
-            median(decode_rates),
+            "{label}: {:.1} tokens/s (median of {}, {context} prompt tokens, {produced} generated in the last run; {:.1} tokens per CPU-second)",
+            median(rates),
             args.runs,
-            produced,
-            decode_total as f64 / decode_cpu
+            total as f64 / cpu
         );
     }
     Ok(())

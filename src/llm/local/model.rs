@@ -6,7 +6,7 @@
 //! logits do not depend on how many tokens were read with it, nor on the number of threads.
 
 use super::quant::{Kind, QActs, QMatrix, QuantError};
-use super::simd::{dot_row, dot_rows};
+use super::simd::{attend, dot_row, dot_rows};
 use candle_core::quantized::gguf_file::Content;
 use candle_core::quantized::{GgmlDType, QTensor};
 use candle_core::{Device, Tensor};
@@ -494,49 +494,8 @@ fn attention(qkv: &[f32], keys: &[f32], values: &[f32], pos: usize, c: &Config, 
             let q = &qkv[j * row + head * hd..][..hd];
             let off = (head / rep) * hd;
             let n = pos + j + 1;
-            scores.clear();
-            scores.extend(
-                keys.chunks_exact(kvw)
-                    .take(n)
-                    .map(|k| dot(q, &k[off..off + hd]) * scale),
-            );
-            softmax(scores);
-            out.fill(0.0);
-            for (v, &p) in values.chunks_exact(kvw).zip(scores.iter()) {
-                for (o, &x) in out.iter_mut().zip(&v[off..off + hd]) {
-                    *o += p * x;
-                }
-            }
+            attend(q, (keys, values), (kvw, off, n), scale, scores, out);
         });
-}
-
-/// A dot product with eight running sums (the compiler keeps them in vector registers).
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    acc.iter().sum::<f32>() + tail
-}
-
-fn softmax(x: &mut [f32]) {
-    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let mut sum = 0.0;
-    for v in x.iter_mut() {
-        *v = (*v - max).exp();
-        sum += *v;
-    }
-    let inv = 1.0 / sum;
-    x.iter_mut().for_each(|v| *v *= inv);
 }
 
 fn add(x: &mut [f32], y: &[f32]) {
@@ -599,7 +558,7 @@ mod tests {
     #[test]
     fn softmax_and_norm_behave() {
         let mut s = vec![1.0, 1.0, f32::NEG_INFINITY];
-        softmax(&mut s);
+        super::super::simd::softmax(&mut s);
         assert_eq!(s, vec![0.5, 0.5, 0.0]);
         let mut out = vec![0.0; 2];
         rms_norm(&[3.0, 4.0], &[1.0, 2.0], 0.0, &mut out);

@@ -275,20 +275,23 @@ pub fn dot_q8_0(w: &QMatrix, wb: usize, a: &QActs, ab: usize, n: usize) -> f32 {
     acc
 }
 
+/// Test values from a small LCG: varied signs and magnitudes in (-2, 2), the same on every
+/// machine.
+#[cfg(test)]
+pub(crate) fn test_values(n: usize, seed: u32) -> Vec<f32> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((s >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * 4.0
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
+    use super::test_values as values;
     use super::*;
-
-    fn values(n: usize, seed: u32) -> Vec<f32> {
-        // A small LCG: varied signs and magnitudes, the same on every machine.
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                ((s >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * 4.0
-            })
-            .collect()
-    }
 
     #[test]
     fn q4_1_round_trip_is_within_half_a_step() {

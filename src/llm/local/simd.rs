@@ -63,6 +63,51 @@ pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32], scratch: &mut
     }
 }
 
+/// One head's attention for one query: scores of `q` against the keys of the first `n`
+/// positions (`keys[p * stride + off..][..q.len()]`), softmax, and the weighted sum of the
+/// values at the same places into `out`. `scores` is scratch.
+pub fn attend(
+    q: &[f32],
+    kv: (&[f32], &[f32]),
+    (stride, off, n): (usize, usize, usize),
+    scale: f32,
+    scores: &mut Vec<f32>,
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above).
+        return unsafe { avx2::attend(q, kv, (stride, off, n), scale, scores, out) };
+    }
+    let hd = q.len();
+    let (keys, values) = kv;
+    scores.clear();
+    scores.extend((0..n).map(|p| {
+        let k = &keys[p * stride + off..][..hd];
+        q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * scale
+    }));
+    softmax(scores);
+    out.fill(0.0);
+    for (p, &w) in scores.iter().enumerate() {
+        let v = &values[p * stride + off..][..hd];
+        for (o, &x) in out.iter_mut().zip(v) {
+            *o += w * x;
+        }
+    }
+}
+
+/// In place, with the maximum subtracted first.
+pub fn softmax(x: &mut [f32]) {
+    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut sum = 0.0;
+    for v in x.iter_mut() {
+        *v = (*v - max).exp();
+        sum += *v;
+    }
+    let inv = 1.0 / sum;
+    x.iter_mut().for_each(|v| *v *= inv);
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::super::quant::{BLOCK, QActs, QMatrix, f16};
@@ -231,6 +276,55 @@ mod avx2 {
         hsum(acc) + rest
     }
 
+    /// [`super::attend`] with the products eight lanes at a time.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn attend(
+        q: &[f32],
+        (keys, values): (&[f32], &[f32]),
+        (stride, off, n): (usize, usize, usize),
+        scale: f32,
+        scores: &mut Vec<f32>,
+        out: &mut [f32],
+    ) {
+        let hd = q.len();
+        let lanes = hd / 8 * 8;
+        scores.clear();
+        for p in 0..n {
+            let k = &keys[p * stride + off..][..hd];
+            let mut acc = _mm256_setzero_ps();
+            for i in (0..lanes).step_by(8) {
+                // SAFETY: `i + 8 <= lanes <= hd`, the length of `q` and `k`.
+                let (x, y) = unsafe {
+                    (
+                        _mm256_loadu_ps(q.as_ptr().add(i)),
+                        _mm256_loadu_ps(k.as_ptr().add(i)),
+                    )
+                };
+                acc = _mm256_fmadd_ps(x, y, acc);
+            }
+            let tail: f32 = q[lanes..].iter().zip(&k[lanes..]).map(|(a, b)| a * b).sum();
+            scores.push((hsum(acc) + tail) * scale);
+        }
+        super::softmax(scores);
+        let out = &mut out[..hd];
+        out.fill(0.0);
+        for (p, &w) in scores.iter().enumerate() {
+            let v = &values[p * stride + off..][..hd];
+            let wv = _mm256_set1_ps(w);
+            for i in (0..lanes).step_by(8) {
+                // SAFETY: `i + 8 <= lanes <= hd`, the length of `v` and `out`.
+                unsafe {
+                    let x = _mm256_loadu_ps(v.as_ptr().add(i));
+                    let o = _mm256_loadu_ps(out.as_ptr().add(i));
+                    _mm256_storeu_ps(out.as_mut_ptr().add(i), _mm256_fmadd_ps(wv, x, o));
+                }
+            }
+            for (o, &x) in out[lanes..].iter_mut().zip(&v[lanes..]) {
+                *o += w * x;
+            }
+        }
+    }
+
     /// The weight bytes seen as signed (Q8_0 stores signed bytes).
     fn wq_i8(q: &[u8]) -> &[i8] {
         // SAFETY: u8 and i8 have the same size and alignment, and every bit pattern is valid
@@ -242,17 +336,7 @@ mod avx2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::llm::local::quant::{BLOCK, f16};
-
-    fn values(n: usize, seed: u32) -> Vec<f32> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s = s.wrapping_mul(1_103_515_245).wrapping_add(12_345);
-                ((s >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * 6.0
-            })
-            .collect()
-    }
+    use crate::llm::local::quant::{BLOCK, f16, test_values as values};
 
     /// Extreme bytes too: -128 activations never occur (quantisation stops at ±127), but
     /// -128 weights can come from a file.
@@ -267,6 +351,32 @@ mod tests {
                 .collect(),
             m: Vec::new(),
             qs: (0..rows * cols).map(|i| (i * 37 % 256) as u8).collect(),
+        }
+    }
+
+    #[test]
+    fn attention_agrees_with_plain_loops() {
+        // Three positions of two interleaved heads of 12 values (8 lanes and a tail of 4).
+        let (hd, stride, n) = (12, 24, 3);
+        let keys = values(n * stride, 21);
+        let vals = values(n * stride, 23);
+        let q = values(hd, 25);
+        for off in [0, hd] {
+            let mut scores = Vec::new();
+            let mut got = vec![0f32; hd];
+            attend(&q, (&keys, &vals), (stride, off, n), 0.3, &mut scores, &mut got);
+            let mut w: Vec<f32> = (0..n)
+                .map(|p| {
+                    let k = &keys[p * stride + off..][..hd];
+                    q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * 0.3
+                })
+                .collect();
+            softmax(&mut w);
+            for (i, g) in got.iter().enumerate() {
+                let want: f32 = (0..n).map(|p| w[p] * vals[p * stride + off + i]).sum();
+                assert!((g - want).abs() < 1e-5, "off {off}, value {i}: {g} vs {want}");
+            }
+            assert!((scores.iter().sum::<f32>() - 1.0).abs() < 1e-5);
         }
     }
 
