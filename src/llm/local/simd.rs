@@ -364,7 +364,14 @@ mod tests {
         for off in [0, hd] {
             let mut scores = Vec::new();
             let mut got = vec![0f32; hd];
-            attend(&q, (&keys, &vals), (stride, off, n), 0.3, &mut scores, &mut got);
+            attend(
+                &q,
+                (&keys, &vals),
+                (stride, off, n),
+                0.3,
+                &mut scores,
+                &mut got,
+            );
             let mut w: Vec<f32> = (0..n)
                 .map(|p| {
                     let k = &keys[p * stride + off..][..hd];
@@ -374,7 +381,10 @@ mod tests {
             softmax(&mut w);
             for (i, g) in got.iter().enumerate() {
                 let want: f32 = (0..n).map(|p| w[p] * vals[p * stride + off + i]).sum();
-                assert!((g - want).abs() < 1e-5, "off {off}, value {i}: {g} vs {want}");
+                assert!(
+                    (g - want).abs() < 1e-5,
+                    "off {off}, value {i}: {g} vs {want}"
+                );
             }
             assert!((scores.iter().sum::<f32>() - 1.0).abs() < 1e-5);
         }
