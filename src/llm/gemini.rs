@@ -289,14 +289,9 @@ impl Llm for GeminiBackend {
             &self.retry,
             &self.name,
             request.schema.is_some(),
-            |with_schema| async move {
-                self.limiter.acquire(est).await;
-                let r = self.attempt(request, sink, with_schema).await;
-                let used = r
-                    .as_ref()
-                    .map_or(est, |r| r.usage.tokens_in + r.usage.tokens_out);
-                self.limiter.settle(est, used).await;
-                r
+            |with_schema| {
+                self.limiter
+                    .limited(est, self.attempt(request, sink, with_schema))
             },
         )
         .await?;

@@ -1,6 +1,7 @@
 //! Client-side rate limits of one backend: requests per minute (evenly spaced starts) and
 //! tokens per minute (a bucket refilled continuously), shared through `Arc` by every caller.
 
+use super::{LlmError, Response};
 use std::time::Duration;
 use tokio::sync::Mutex;
 use tokio::time::Instant;
@@ -87,6 +88,21 @@ impl RateLimiter {
             let booked = (estimated as f64).min(f64::from(tpm));
             s.tokens += booked - actual as f64;
         }
+    }
+
+    /// Runs one request under the limits: books `estimated` tokens, waits its turn, then
+    /// settles the account with the usage the answer reports (the estimate on an error).
+    pub async fn limited<Fut>(&self, estimated: u64, request: Fut) -> Result<Response, LlmError>
+    where
+        Fut: Future<Output = Result<Response, LlmError>>,
+    {
+        self.acquire(estimated).await;
+        let r = request.await;
+        let used = r
+            .as_ref()
+            .map_or(estimated, |r| r.usage.tokens_in + r.usage.tokens_out);
+        self.settle(estimated, used).await;
+        r
     }
 }
 
