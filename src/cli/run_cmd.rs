@@ -187,17 +187,11 @@ fn print_update(u: &Update, json: bool) {
             Event::Note {
                 phase, kind, text, ..
             } => {
-                let label = match kind {
-                    NoteKind::Reasoning => "reasoning",
-                    NoteKind::StepGoal => "step goal",
-                    NoteKind::Plan => return,
-                    NoteKind::Insights => "insights",
-                    NoteKind::ParseError => "could not parse the answer",
-                    NoteKind::Code => "code",
-                    NoteKind::CodeError => "code error",
-                    NoteKind::ModelError => "model error",
-                    NoteKind::Info => "note",
-                };
+                if *kind == NoteKind::Plan {
+                    // The plan's actions follow, one line each.
+                    return;
+                }
+                let label = kind.label();
                 let first: String = text.lines().take(6).collect::<Vec<_>>().join("\n        ");
                 println!("[{}] {label}: {first}", phase.as_str());
             }

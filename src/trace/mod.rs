@@ -164,6 +164,23 @@ pub enum NoteKind {
     Info,
 }
 
+impl NoteKind {
+    /// What a person reads before the note's text, in transcripts and the playground.
+    pub fn label(self) -> &'static str {
+        match self {
+            NoteKind::Reasoning => "reasoning",
+            NoteKind::StepGoal => "step goal",
+            NoteKind::Plan => "plan",
+            NoteKind::Insights => "insights",
+            NoteKind::ParseError => "unparseable answer",
+            NoteKind::Code => "code",
+            NoteKind::CodeError => "code error",
+            NoteKind::ModelError => "model error",
+            NoteKind::Info => "note",
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub success: bool,

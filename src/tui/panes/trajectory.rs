@@ -65,20 +65,7 @@ pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
             observation,
             ..
         } => format!("{action} {} {observation}", g.arrow),
-        Event::Note { kind, text, .. } => {
-            let k = match kind {
-                NoteKind::Reasoning => "reasoning",
-                NoteKind::StepGoal => "step goal",
-                NoteKind::Plan => "plan",
-                NoteKind::Insights => "insights",
-                NoteKind::ParseError => "parse error",
-                NoteKind::Code => "code",
-                NoteKind::CodeError => "code error",
-                NoteKind::ModelError => "model error",
-                NoteKind::Info => "note",
-            };
-            format!("{k}: {text}")
-        }
+        Event::Note { kind, text, .. } => format!("{}: {text}", kind.label()),
         Event::Belief {
             hypotheses,
             entropy_bits,
