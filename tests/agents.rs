@@ -284,6 +284,17 @@ async fn react_gets_at_most_two_calls_per_step() {
     assert_eq!(r.summary.stop, StopReason::ModelCallBudget);
     assert_eq!(r.summary.llm_calls, 20);
     assert_eq!(r.summary.steps, 0, "thoughts are not steps");
+    // Every ReAct request asks the model to stop at its first line break.
+    let stops: Vec<&Vec<String>> = r
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Llm { request, .. } => Some(&request.stop),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(stops.len(), 20);
+    assert!(stops.iter().all(|s| s.as_slice() == ["\n"]), "{stops:?}");
 }
 
 /// A model that takes its time, for the wall-clock budget.

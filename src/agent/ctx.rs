@@ -337,6 +337,22 @@ impl Ctx {
         prompt: Prompt,
         schema: Option<serde_json::Value>,
     ) -> Result<String, Stop> {
+        self.call(phase, prompt, schema, Vec::new()).await
+    }
+
+    /// A model call whose answer ends at its first line break (the stop ReAct's own code
+    /// sends): one action or thought per call, and no tokens spent after it.
+    pub async fn llm_line(&mut self, phase: Phase, prompt: Prompt) -> Result<String, Stop> {
+        self.call(phase, prompt, None, vec!["\n".to_string()]).await
+    }
+
+    async fn call(
+        &mut self,
+        phase: Phase,
+        prompt: Prompt,
+        schema: Option<serde_json::Value>,
+        stop: Vec<String>,
+    ) -> Result<String, Stop> {
         if let Some(max) = self.limits.max_llm_calls
             && self.tally.llm_calls >= max
         {
@@ -348,7 +364,7 @@ impl Ctx {
             temperature: self.generation.temperature,
             max_tokens: self.generation.max_tokens,
             seed: self.generation.seed,
-            stop: Vec::new(),
+            stop,
             schema: if self.generation.structured {
                 schema
             } else {

@@ -1,5 +1,6 @@
 //! ReAct: one action per model call, `think:` lines answered `OK.`, few-shot with one worked
 //! example of the task's family. One attempt; at most 2·K_max model calls (set by the runner).
+//! Each answer is cut at its first line break, as ReAct's own code asks the model to stop.
 
 use super::AgentConfig;
 use super::ctx::{Ctx, Stop};
@@ -43,7 +44,7 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
                 ("uncertainty", &uncertain),
             ],
         )?;
-        let text = ctx.llm(Phase::React, prompt, None).await?;
+        let text = ctx.llm_line(Phase::React, prompt).await?;
         let action = action_of(&text);
         if action.is_empty() {
             ctx.note(

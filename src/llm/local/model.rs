@@ -479,23 +479,30 @@ fn matmul(w: &QMatrix, a: &QActs, out: &mut Vec<f32>) {
 }
 
 /// Causal grouped-query attention of the `t` query rows of `qkv` (positions `pos..pos + t`)
-/// over the cached keys and values of positions `0..=` each query's own; one task per
-/// (query, head).
+/// over the cached keys and values of positions `0..=` each query's own.
 fn attention(qkv: &[f32], keys: &[f32], values: &[f32], pos: usize, c: &Config, y: &mut [f32]) {
     let (nh, hd) = (c.n_head, c.head_dim);
     let kvw = c.n_kv_head * hd;
     let row = nh * hd + 2 * kvw;
     let rep = nh / c.n_kv_head;
     let scale = 1.0 / (hd as f32).sqrt();
-    y.par_chunks_mut(hd)
-        .enumerate()
-        .for_each_init(Vec::new, |scores: &mut Vec<f32>, (i, out)| {
-            let (j, head) = (i / nh, i % nh);
-            let q = &qkv[j * row + head * hd..][..hd];
-            let off = (head / rep) * hd;
+    // One task per (query, key head): the key head's group of query heads is adjacent in `y`.
+    y.par_chunks_mut(rep * hd).enumerate().for_each_init(
+        Vec::new,
+        |scores: &mut Vec<f32>, (i, out)| {
+            let (j, group) = (i / c.n_kv_head, i % c.n_kv_head);
+            let qs = &qkv[j * row + group * rep * hd..][..rep * hd];
             let n = pos + j + 1;
-            attend(q, (keys, values), (kvw, off, n), scale, scores, out);
-        });
+            attend(
+                (qs, hd),
+                (keys, values),
+                (kvw, group * hd, n),
+                scale,
+                scores,
+                out,
+            );
+        },
+    );
 }
 
 fn add(x: &mut [f32], y: &[f32]) {

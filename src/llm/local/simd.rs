@@ -63,11 +63,13 @@ pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32], scratch: &mut
     }
 }
 
-/// One head's attention for one query: scores of `q` against the keys of the first `n`
-/// positions (`keys[p * stride + off..][..q.len()]`), softmax, and the weighted sum of the
-/// values at the same places into `out`. `scores` is scratch.
+/// Attention of one query position for a group of query heads that share one key head:
+/// `qs` holds the group's queries (`hd` values each, one after another). For each, the scores
+/// against the keys of the first `n` positions (`keys[p * stride + off..][..hd]`), softmax, and
+/// the weighted sum of the values at the same places into its `hd` values of `out`. Each key
+/// and value is read once for the whole group. `scores` is scratch.
 pub fn attend(
-    q: &[f32],
+    (qs, hd): (&[f32], usize),
     kv: (&[f32], &[f32]),
     (stride, off, n): (usize, usize, usize),
     scale: f32,
@@ -77,21 +79,27 @@ pub fn attend(
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: the CPU has AVX2, FMA and F16C (checked just above).
-        return unsafe { avx2::attend(q, kv, (stride, off, n), scale, scores, out) };
+        return unsafe { avx2::attend((qs, hd), kv, (stride, off, n), scale, scores, out) };
     }
-    let hd = q.len();
+    let heads = qs.len() / hd;
     let (keys, values) = kv;
     scores.clear();
-    scores.extend((0..n).map(|p| {
+    scores.resize(heads * n, 0.0);
+    for p in 0..n {
         let k = &keys[p * stride + off..][..hd];
-        q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * scale
-    }));
-    softmax(scores);
+        for (h, q) in qs.chunks_exact(hd).enumerate() {
+            scores[h * n + p] = q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * scale;
+        }
+    }
+    scores.chunks_exact_mut(n).for_each(softmax);
     out.fill(0.0);
-    for (p, &w) in scores.iter().enumerate() {
+    for p in 0..n {
         let v = &values[p * stride + off..][..hd];
-        for (o, &x) in out.iter_mut().zip(v) {
-            *o += w * x;
+        for (h, o) in out.chunks_exact_mut(hd).enumerate().take(heads) {
+            let w = scores[h * n + p];
+            for (o, &x) in o.iter_mut().zip(v) {
+                *o += w * x;
+            }
         }
     }
 }
@@ -279,48 +287,53 @@ mod avx2 {
     /// [`super::attend`] with the products eight lanes at a time.
     #[target_feature(enable = "avx2,fma,f16c")]
     pub fn attend(
-        q: &[f32],
+        (qs, hd): (&[f32], usize),
         (keys, values): (&[f32], &[f32]),
         (stride, off, n): (usize, usize, usize),
         scale: f32,
         scores: &mut Vec<f32>,
         out: &mut [f32],
     ) {
-        let hd = q.len();
+        let heads = qs.len() / hd;
         let lanes = hd / 8 * 8;
         scores.clear();
+        scores.resize(heads * n, 0.0);
         for p in 0..n {
             let k = &keys[p * stride + off..][..hd];
-            let mut acc = _mm256_setzero_ps();
-            for i in (0..lanes).step_by(8) {
-                // SAFETY: `i + 8 <= lanes <= hd`, the length of `q` and `k`.
-                let (x, y) = unsafe {
-                    (
-                        _mm256_loadu_ps(q.as_ptr().add(i)),
-                        _mm256_loadu_ps(k.as_ptr().add(i)),
-                    )
-                };
-                acc = _mm256_fmadd_ps(x, y, acc);
-            }
-            let tail: f32 = q[lanes..].iter().zip(&k[lanes..]).map(|(a, b)| a * b).sum();
-            scores.push((hsum(acc) + tail) * scale);
-        }
-        super::softmax(scores);
-        let out = &mut out[..hd];
-        out.fill(0.0);
-        for (p, &w) in scores.iter().enumerate() {
-            let v = &values[p * stride + off..][..hd];
-            let wv = _mm256_set1_ps(w);
-            for i in (0..lanes).step_by(8) {
-                // SAFETY: `i + 8 <= lanes <= hd`, the length of `v` and `out`.
-                unsafe {
-                    let x = _mm256_loadu_ps(v.as_ptr().add(i));
-                    let o = _mm256_loadu_ps(out.as_ptr().add(i));
-                    _mm256_storeu_ps(out.as_mut_ptr().add(i), _mm256_fmadd_ps(wv, x, o));
+            for (h, q) in qs.chunks_exact(hd).enumerate() {
+                let mut acc = _mm256_setzero_ps();
+                for i in (0..lanes).step_by(8) {
+                    // SAFETY: `i + 8 <= lanes <= hd`, the length of `q` and `k`.
+                    let (x, y) = unsafe {
+                        (
+                            _mm256_loadu_ps(q.as_ptr().add(i)),
+                            _mm256_loadu_ps(k.as_ptr().add(i)),
+                        )
+                    };
+                    acc = _mm256_fmadd_ps(x, y, acc);
                 }
+                let tail: f32 = q[lanes..].iter().zip(&k[lanes..]).map(|(a, b)| a * b).sum();
+                scores[h * n + p] = (hsum(acc) + tail) * scale;
             }
-            for (o, &x) in out[lanes..].iter_mut().zip(&v[lanes..]) {
-                *o += w * x;
+        }
+        scores.chunks_exact_mut(n).for_each(super::softmax);
+        out.fill(0.0);
+        for p in 0..n {
+            let v = &values[p * stride + off..][..hd];
+            for (h, o) in out.chunks_exact_mut(hd).enumerate().take(heads) {
+                let w = scores[h * n + p];
+                let wv = _mm256_set1_ps(w);
+                for i in (0..lanes).step_by(8) {
+                    // SAFETY: `i + 8 <= lanes <= hd`, the length of `v` and `o`.
+                    unsafe {
+                        let x = _mm256_loadu_ps(v.as_ptr().add(i));
+                        let y = _mm256_loadu_ps(o.as_ptr().add(i));
+                        _mm256_storeu_ps(o.as_mut_ptr().add(i), _mm256_fmadd_ps(wv, x, y));
+                    }
+                }
+                for (o, &x) in o[lanes..].iter_mut().zip(&v[lanes..]) {
+                    *o += w * x;
+                }
             }
         }
     }
@@ -356,37 +369,42 @@ mod tests {
 
     #[test]
     fn attention_agrees_with_plain_loops() {
-        // Three positions of two interleaved heads of 12 values (8 lanes and a tail of 4).
+        // Three positions of two interleaved key heads of 12 values (8 lanes and a tail of
+        // 4), and a group of two query heads.
         let (hd, stride, n) = (12, 24, 3);
         let keys = values(n * stride, 21);
         let vals = values(n * stride, 23);
-        let q = values(hd, 25);
+        let qs = values(2 * hd, 25);
         for off in [0, hd] {
             let mut scores = Vec::new();
-            let mut got = vec![0f32; hd];
+            let mut got = vec![0f32; 2 * hd];
             attend(
-                &q,
+                (&qs, hd),
                 (&keys, &vals),
                 (stride, off, n),
                 0.3,
                 &mut scores,
                 &mut got,
             );
-            let mut w: Vec<f32> = (0..n)
-                .map(|p| {
-                    let k = &keys[p * stride + off..][..hd];
-                    q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * 0.3
-                })
-                .collect();
-            softmax(&mut w);
-            for (i, g) in got.iter().enumerate() {
-                let want: f32 = (0..n).map(|p| w[p] * vals[p * stride + off + i]).sum();
-                assert!(
-                    (g - want).abs() < 1e-5,
-                    "off {off}, value {i}: {g} vs {want}"
-                );
+            for (h, q) in qs.chunks(hd).enumerate() {
+                let mut w: Vec<f32> = (0..n)
+                    .map(|p| {
+                        let k = &keys[p * stride + off..][..hd];
+                        q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * 0.3
+                    })
+                    .collect();
+                softmax(&mut w);
+                for i in 0..hd {
+                    let want: f32 = (0..n).map(|p| w[p] * vals[p * stride + off + i]).sum();
+                    let g = got[h * hd + i];
+                    assert!(
+                        (g - want).abs() < 1e-5,
+                        "off {off}, head {h}, value {i}: {g} vs {want}"
+                    );
+                }
+                let total: f32 = scores[h * n..(h + 1) * n].iter().sum();
+                assert!((total - 1.0).abs() < 1e-5);
             }
-            assert!((scores.iter().sum::<f32>() - 1.0).abs() < 1e-5);
         }
     }
 
