@@ -50,7 +50,11 @@ fn main() -> anyhow::Result<()> {
     };
     let t = Instant::now();
     let llm = LocalLlm::load_with(&path, opts)?;
-    println!("load: {:.2} s ({:?})", t.elapsed().as_secs_f64(), opts);
+    println!(
+        "load: {:.2} s (context window {} tokens)",
+        t.elapsed().as_secs_f64(),
+        llm.context_window()
+    );
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "threads: {} (cores: {cores}; AVX2 kernels: {})",

@@ -129,6 +129,11 @@ impl LocalLlm {
             .map_err(config_err)
     }
 
+    /// The most tokens a prompt and its answer may take together.
+    pub fn context_window(&self) -> usize {
+        self.engine.model.max_context()
+    }
+
     /// Threads the model's products run on.
     pub fn threads(&self) -> usize {
         self.engine.model.threads()

@@ -45,7 +45,8 @@ type Result<T> = std::result::Result<T, ModelError>;
 /// Choices made when loading the weights.
 #[derive(Clone, Copy, Debug)]
 pub struct LoadOptions {
-    /// Positions the KV cache may hold (prompt plus answer).
+    /// Positions the KV cache may hold (prompt plus answer), at most the model's own context
+    /// (8,192 for SmolLM2; the cache grows only as far as it is used).
     pub max_context: usize,
     /// Threads for matrix products and attention; 0 means one per core.
     pub threads: usize,
@@ -54,7 +55,7 @@ pub struct LoadOptions {
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
-            max_context: 4096,
+            max_context: usize::MAX,
             threads: 0,
         }
     }
