@@ -284,17 +284,21 @@ async fn react_gets_at_most_two_calls_per_step() {
     assert_eq!(r.summary.stop, StopReason::ModelCallBudget);
     assert_eq!(r.summary.llm_calls, 20);
     assert_eq!(r.summary.steps, 0, "thoughts are not steps");
-    // Every ReAct request asks the model to stop at its first line break.
-    let stops: Vec<&Vec<String>> = r
+    // Every ReAct request asks for one line: stop at a line break, at most 100 tokens.
+    let asks: Vec<(&Vec<String>, Option<u32>)> = r
         .events
         .iter()
         .filter_map(|e| match e {
-            Event::Llm { request, .. } => Some(&request.stop),
+            Event::Llm { request, .. } => Some((&request.stop, request.max_tokens)),
             _ => None,
         })
         .collect();
-    assert_eq!(stops.len(), 20);
-    assert!(stops.iter().all(|s| s.as_slice() == ["\n"]), "{stops:?}");
+    assert_eq!(asks.len(), 20);
+    assert!(
+        asks.iter()
+            .all(|(s, m)| s.as_slice() == ["\n"] && *m == Some(100)),
+        "{asks:?}"
+    );
 }
 
 /// A model that takes its time, for the wall-clock budget.

@@ -22,6 +22,9 @@ pub(crate) type Finished = (
     Option<Box<dyn Observer>>,
 );
 
+/// Largest answer of a one-line call ([`Ctx::llm_line`]): ReAct's own code asks for 100.
+pub const LINE_MAX_TOKENS: u32 = 100;
+
 /// Budgets of one episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Limits {
@@ -337,13 +340,20 @@ impl Ctx {
         prompt: Prompt,
         schema: Option<serde_json::Value>,
     ) -> Result<String, Stop> {
-        self.call(phase, prompt, schema, Vec::new()).await
+        let max = self.generation.max_tokens;
+        self.call(phase, prompt, schema, Vec::new(), max).await
     }
 
-    /// A model call whose answer ends at its first line break (the stop ReAct's own code
-    /// sends): one action or thought per call, and no tokens spent after it.
+    /// A model call for one line: the answer ends at its first line break and takes at most
+    /// [`LINE_MAX_TOKENS`] tokens (the stop and the limit ReAct's own code sends), so a model
+    /// that never breaks the line cannot flood the transcript.
     pub async fn llm_line(&mut self, phase: Phase, prompt: Prompt) -> Result<String, Stop> {
-        self.call(phase, prompt, None, vec!["\n".to_string()]).await
+        let max = self
+            .generation
+            .max_tokens
+            .map_or(LINE_MAX_TOKENS, |m| m.min(LINE_MAX_TOKENS));
+        self.call(phase, prompt, None, vec!["\n".to_string()], Some(max))
+            .await
     }
 
     async fn call(
@@ -352,6 +362,7 @@ impl Ctx {
         prompt: Prompt,
         schema: Option<serde_json::Value>,
         stop: Vec<String>,
+        max_tokens: Option<u32>,
     ) -> Result<String, Stop> {
         if let Some(max) = self.limits.max_llm_calls
             && self.tally.llm_calls >= max
@@ -362,7 +373,7 @@ impl Ctx {
         let request = Request {
             messages: vec![crate::llm::Message::user(prompt.text)],
             temperature: self.generation.temperature,
-            max_tokens: self.generation.max_tokens,
+            max_tokens,
             seed: self.generation.seed,
             stop,
             schema: if self.generation.structured {
