@@ -249,6 +249,30 @@ async fn wait_started(rx: &mut mpsc::UnboundedReceiver<EpisodeKey>, n: usize) {
     }
 }
 
+/// Starts a bench of `episodes` at concurrency 2 whose episodes wait at a closed gate, and
+/// returns once two have started: the run, the gate, and the interrupt sender.
+async fn start_two_held(
+    db: &Path,
+    episodes: &[EpisodeKey],
+) -> (
+    tokio::task::JoinHandle<Result<BenchOutcome, migrate::StoreError>>,
+    Arc<Semaphore>,
+    watch::Sender<u32>,
+) {
+    let gate = Arc::new(Semaphore::new(0));
+    let (started_tx, mut started) = mpsc::unbounded_channel();
+    let (sig, rx) = watch::channel(0u32);
+    let run = tokio::spawn(run_bench(
+        migrate::open(db).unwrap(),
+        episodes.to_vec(),
+        gated_executor(gate.clone(), started_tx),
+        options(None, 2),
+        rx,
+    ));
+    wait_started(&mut started, 2).await;
+    (run, gate, sig)
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ctrl_c_once_lets_running_episodes_finish_and_twice_abandons_them() {
     let dir = tempfile::tempdir().unwrap();
@@ -261,17 +285,7 @@ async fn ctrl_c_once_lets_running_episodes_finish_and_twice_abandons_them() {
             .collect();
 
     // One Ctrl-C while two episodes run: they finish, nothing new starts.
-    let gate = Arc::new(Semaphore::new(0));
-    let (started_tx, mut started) = mpsc::unbounded_channel();
-    let (sig, rx) = watch::channel(0u32);
-    let run = tokio::spawn(run_bench(
-        migrate::open(&db).unwrap(),
-        episodes.clone(),
-        gated_executor(gate.clone(), started_tx),
-        options(None, 2),
-        rx,
-    ));
-    wait_started(&mut started, 2).await;
+    let (run, gate, sig) = start_two_held(&db, &episodes).await;
     sig.send(1).unwrap();
     // The episodes end only after the interrupt, and the pool looks at interrupts first.
     gate.add_permits(2);
@@ -284,17 +298,7 @@ async fn ctrl_c_once_lets_running_episodes_finish_and_twice_abandons_them() {
     assert_eq!(rows(&db).len(), 2);
 
     // Two Ctrl-Cs while two run: both are abandoned and not stored.
-    let gate = Arc::new(Semaphore::new(0));
-    let (started_tx, mut started) = mpsc::unbounded_channel();
-    let (sig, rx) = watch::channel(0u32);
-    let run = tokio::spawn(run_bench(
-        migrate::open(&db).unwrap(),
-        episodes.clone(),
-        gated_executor(gate.clone(), started_tx),
-        options(None, 2),
-        rx,
-    ));
-    wait_started(&mut started, 2).await;
+    let (run, gate, sig) = start_two_held(&db, &episodes).await;
     sig.send(1).unwrap();
     sig.send(2).unwrap();
     let second = run.await.unwrap().unwrap();

@@ -254,9 +254,9 @@ pub(crate) mod tests {
         }
     }
 
-    fn store() -> (tempfile::TempDir, Connection) {
-        let dir = tempfile::tempdir().unwrap();
-        let conn = migrate::open(&dir.path().join("r.db")).unwrap();
+    /// A new store at `path` with one run recorded, for tests here and in `writer.rs`.
+    pub(crate) fn open_with_run(path: &std::path::Path) -> Connection {
+        let conn = migrate::open(path).unwrap();
         insert_run(
             &conn,
             &RunInfo {
@@ -268,6 +268,12 @@ pub(crate) mod tests {
             },
         )
         .unwrap();
+        conn
+    }
+
+    fn store() -> (tempfile::TempDir, Connection) {
+        let dir = tempfile::tempdir().unwrap();
+        let conn = open_with_run(&dir.path().join("r.db"));
         (dir, conn)
     }
 

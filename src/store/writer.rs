@@ -52,25 +52,14 @@ impl StoreWriter {
 mod tests {
     use super::*;
     use crate::store::migrate;
-    use crate::store::results::tests::record;
-    use crate::store::results::{FINISHED, RunInfo, insert_run, load_episodes};
+    use crate::store::results::tests::{open_with_run, record};
+    use crate::store::results::{FINISHED, load_episodes};
 
     #[tokio::test]
     async fn rows_sent_from_many_tasks_are_all_committed_once() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("r.db");
-        let conn = migrate::open(&path).unwrap();
-        insert_run(
-            &conn,
-            &RunInfo {
-                created: "now".into(),
-                command_line: "bench".into(),
-                suite: "v1".into(),
-                program_version: "0".into(),
-                shard: None,
-            },
-        )
-        .unwrap();
+        let conn = open_with_run(&path);
         let writer = std::sync::Arc::new(StoreWriter::spawn(conn));
         let mut set = tokio::task::JoinSet::new();
         for i in 0..40 {
