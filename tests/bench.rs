@@ -298,7 +298,7 @@ async fn ctrl_c_once_lets_running_episodes_finish_and_twice_abandons_them() {
     assert_eq!(rows(&db).len(), 2);
 
     // Two Ctrl-Cs while two run: both are abandoned and not stored.
-    let (run, gate, sig) = start_two_held(&db, &episodes).await;
+    let (run, _gate, sig) = start_two_held(&db, &episodes).await;
     sig.send(1).unwrap();
     sig.send(2).unwrap();
     let second = run.await.unwrap().unwrap();
