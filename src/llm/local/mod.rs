@@ -86,7 +86,7 @@ impl LocalLlm {
         let file = std::fs::File::open(path).map_err(|e| open_err(&e))?;
         let mut reader = std::io::BufReader::new(file);
         let content = candle_core::quantized::gguf_file::Content::read(&mut reader)
-            .map_err(|e| open_err(&e))?;
+            .map_err(|e| open_err(&model::ModelError::from(e)))?;
         let tokenizer = GgufTokenizer::from_gguf(&content).map_err(config_err)?;
         let model = Model::load(&content, &mut reader, opts).map_err(|e| open_err(&e))?;
         let constrainer = Constrainer::new(&tokenizer).map_err(config_err)?;

@@ -17,7 +17,7 @@ use std::io::{Read, Seek};
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("{0}")]
-    File(#[from] candle_core::Error),
+    File(String),
     #[error("metadata `{0}` is missing or has the wrong type")]
     Metadata(String),
     #[error("architecture `{0}` is not supported (llama only)")]
@@ -41,6 +41,18 @@ pub enum ModelError {
 }
 
 type Result<T> = std::result::Result<T, ModelError>;
+
+impl From<candle_core::Error> for ModelError {
+    /// The GGUF reader's message without the backtrace candle attaches when `RUST_BACKTRACE`
+    /// is set: a bad file is the user's error to read, not a crash.
+    fn from(e: candle_core::Error) -> Self {
+        let mut e = &e;
+        while let candle_core::Error::WithBacktrace { inner, .. } = e {
+            e = inner;
+        }
+        ModelError::File(e.to_string())
+    }
+}
 
 /// Choices made when loading the weights.
 #[derive(Clone, Copy, Debug)]
