@@ -491,18 +491,33 @@ async fn adaplanner_refines_from_the_failed_step_on_every_family() {
             "def solution(agent, start_from=1):\n    if start_from <= 1:\n        # [Step 1] look\n        observation = {}\n    if start_from <= 2:\n        # [Step 2] do it\n{body}",
             probe_call(task)
         );
-        let (spec, llm) = spec_with(task, AgentKind::Adaplanner, vec![first, second]);
+        // The first solution, the syntax check's verdict, the fix, and where the fix starts.
+        let answers = vec![
+            first.clone(),
+            "No".to_string(),
+            second,
+            "[Step 2]".to_string(),
+        ];
+        let (spec, llm) = spec_with(task, AgentKind::Adaplanner, answers);
         let r = run(spec).await;
         assert!(r.summary.success, "{task}: {:?}", r.summary);
         assert_eq!(r.summary.attempts, 2);
         // Step 1 ran once: the second run resumed at step 2, without a reset.
         assert_eq!(r.summary.steps as usize, 1 + plan.len(), "{task}");
         assert!(!r.events.iter().any(|e| matches!(e, Event::Reset { .. })));
-        let fix = &llm.requests()[1].messages[0].content;
+        let sent = llm.requests();
+        let text = |i: usize| sent[i].messages[0].content.clone();
+        assert!(text(1).contains("[Code]") && text(1).contains("# [Step 2] a wrong expectation"));
+        let fix = text(2);
         assert!(
             fix.contains("not what I expected"),
             "the error goes back to the model"
         );
+        assert!(
+            !fix.contains("# [Step 2] a wrong expectation"),
+            "as in the original, the fix prompt does not show the failed code"
+        );
+        assert!(text(3).contains("[Previous solution]") && text(3).contains("# [Step 2] do it"));
     }
 }
 
@@ -514,11 +529,16 @@ async fn adaplanner_sandbox_stops_hostile_code_and_the_episode_goes_on() {
         .iter()
         .map(|a| format!("    {}\n", python_call(a)))
         .collect();
+    // Each fix is followed by the question of where it starts, when there are two versions.
     let answers = vec![
         "def solution(agent, start_from=1):\n    open('/etc/passwd').read()\n".to_string(),
+        "No".to_string(),
         "def solution(agent, start_from=1):\n    import socket\n    socket.socket()\n".to_string(),
+        "1".to_string(),
         "def solution(agent, start_from=1):\n    while True:\n        pass\n".to_string(),
+        "1".to_string(),
         "def solution(agent, start_from=1):\n    x = [0] * 10**9\n".to_string(),
+        "1".to_string(),
         "I cannot write code.".to_string(),
         format!("def solution(agent, start_from=1):\n{body}"),
     ];
@@ -538,5 +558,6 @@ async fn adaplanner_sandbox_stops_hostile_code_and_the_episode_goes_on() {
             _ => None,
         })
         .collect();
-    assert_eq!(errors.len(), 5, "{errors:#?}");
+    // Four sandbox errors, the answer without code (a parse error), and the try it costs.
+    assert_eq!(errors.len(), 6, "{errors:#?}");
 }

@@ -1,6 +1,9 @@
-//! AdaPlanner: the model writes `solution(agent, start_from=1)` in Python; it runs in the
-//! sandbox, each agent method call one action; a failed assertion and the code go back to the
-//! model, and the next run resumes at the failed step. The environment is never reset.
+//! AdaPlanner as haotiansun14/AdaPlanner runs it: the model writes `solution(agent,
+//! start_from=1)` in Python, a syntax check may revise it, and it runs in the sandbox, each
+//! agent method call one action. On failure the error message goes back with the task and the
+//! example (not the code), and the model names the step where its revision begins; the next
+//! run starts there (the first three tries; later ones start at step 1). Six tries at most; the
+//! environment is never reset.
 
 use super::AgentConfig;
 use super::ctx::{Ctx, Stop};
@@ -77,6 +80,15 @@ pub fn action_of(family: Family, method: &str, args: &[Value]) -> String {
     }
 }
 
+/// Executions of a solution per episode, as the original code's `NUM_TRY`.
+pub const TRIES: u32 = 6;
+/// Executions that may resume at a later step; from this try on, every run starts at step 1
+/// (the original's `NUM_TRY_RESET`).
+pub const TRIES_RESUMING: u32 = 3;
+
+/// What the original feeds back when `solution()` returns without reaching the goal.
+const RETURNED_WITHOUT_GOAL: &str = "You executed the solution function successfully but the task is not completed. Please check your solution function.";
+
 /// Runs one solution until it finishes, fails, or the episode stops.
 async fn execute(
     ctx: &mut Ctx,
@@ -98,6 +110,24 @@ async fn execute(
     }
 }
 
+/// The code check's answer: `Some(revised code)` when it says the code has a syntax error and
+/// gives a usable revision (the original's `[Decision]` / `[Revised code]` markers).
+fn revised_by_check(answer: &str) -> Option<String> {
+    let after_decision = answer
+        .split_once("[Decision]")
+        .map_or(answer, |(_, rest)| rest);
+    let (decision, revised) = after_decision.split_once("[Revised code]")?;
+    if !decision.contains("Yes") {
+        return None;
+    }
+    extract_code(revised)
+}
+
+/// The first digit of the model's answer to the start-step question (the original's rule).
+fn first_digit(answer: &str) -> Option<u32> {
+    answer.chars().find_map(|c| c.to_digit(10))
+}
+
 pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
     let family = ctx.task().family();
     let suffix = family_suffix(ctx.task());
@@ -112,75 +142,160 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
     let domain = ctx.domain().to_string();
     let goal = ctx.goal();
     let state = ctx.initial_observation();
-    let uncertain = uncertainty(ctx, cfg)?;
-    let mut last: Option<(String, String)> = None; // (code, error) to refine
-    let mut start_from = 1;
-    loop {
-        ctx.begin_attempt()?;
-        let prompt = match &last {
-            None => render_prompt(
-                ctx,
-                "adaplanner/solution",
-                &[
-                    ("api", &api),
-                    ("example", &example),
-                    ("goal", &goal),
-                    ("state", &state),
-                    ("domain", &domain),
-                    ("uncertainty", &uncertain),
-                ],
-            )?,
-            Some((code, error)) => render_prompt(
-                ctx,
-                "adaplanner/fix",
-                &[
-                    ("api", &api),
-                    ("example", &example),
-                    ("goal", &goal),
-                    ("state", &state),
-                    ("code", code),
-                    ("error", error),
-                    ("domain", &domain),
-                    ("uncertainty", &uncertain),
-                ],
-            )?,
-        };
-        let answer = ctx.llm(Phase::Code, prompt, None).await?;
-        let Some(code) = extract_code(&answer) else {
+    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
+    let task_vars = [
+        ("api", api.as_str()),
+        ("example", example.as_str()),
+        ("goal", goal.as_str()),
+        ("state", state.as_str()),
+        ("domain", domain.as_str()),
+        ("uncertainty", uncertain.as_str()),
+    ];
+
+    // The first solution, then the original's syntax check of it.
+    ctx.begin_attempt()?;
+    let prompt = render_prompt(ctx, "adaplanner/solution", &task_vars)?;
+    let answer = ctx.llm(Phase::Code, prompt, None).await?;
+    let mut code = extract_code(&answer);
+    if let Some(c) = &code {
+        let prompt = render_prompt(ctx, "adaplanner/check", &[("code", c)])?;
+        let verdict = ctx.llm(Phase::Code, prompt, None).await?;
+        if let Some(revised) = revised_by_check(&verdict) {
             ctx.note(
                 Phase::Code,
-                NoteKind::ParseError,
-                format!("no solution() function in the answer\n{answer}"),
+                NoteKind::Reasoning,
+                "the code check revised the solution",
             )?;
-            let previous = last.as_ref().map(|(c, _)| c.clone()).unwrap_or_default();
-            last = Some((
-                previous,
-                "Your answer contained no `def solution(agent, start_from=1):` function."
-                    .to_string(),
-            ));
-            continue;
+            code = Some(revised);
+        }
+    } else {
+        ctx.note(
+            Phase::Code,
+            NoteKind::ParseError,
+            format!("no solution() function in the answer\n{answer}"),
+        )?;
+    }
+
+    let mut start_num: Option<u32> = None;
+    for attempt in 1..=TRIES {
+        if attempt > 1 {
+            ctx.begin_attempt()?;
+        }
+        let start_from = if attempt <= TRIES_RESUMING {
+            start_num.unwrap_or(1)
+        } else {
+            1
         };
-        ctx.note(Phase::Code, NoteKind::Code, code.clone())?;
-        let error = match execute(ctx, family, &code, start_from).await? {
-            None => "solution() returned, but the goal is not reached yet.".to_string(),
-            Some(e) => {
-                if let CodeError::Assertion { step: Some(n), .. } = &e {
-                    start_from = *n;
+        let error = match &code {
+            Some(c) => {
+                ctx.note(Phase::Code, NoteKind::Code, c.clone())?;
+                match execute(ctx, family, c, start_from).await? {
+                    None => RETURNED_WITHOUT_GOAL.to_string(),
+                    Some(e) => e.to_string(),
                 }
-                e.to_string()
             }
+            None => "Your answer contained no `def solution(agent, start_from=1):` function."
+                .to_string(),
         };
         ctx.note(Phase::Code, NoteKind::CodeError, error.clone())?;
-        last = Some((code, error));
         if ctx.steps_left() == 0 {
             return Err(Stop::StepBudget);
         }
+        if attempt == TRIES {
+            break; // the original asks for one more fix here and never runs it
+        }
+
+        // Refine from the error; the model then says where the revision starts.
+        let previous = code.take();
+        let mut vars = task_vars.to_vec();
+        vars.push(("error", &error));
+        // Not in the shipped fix prompt (the original does not show the code); there for
+        // edited prompts that want it.
+        vars.push(("code", previous.as_deref().unwrap_or("")));
+        let prompt = render_prompt(ctx, "adaplanner/fix", &vars)?;
+        let answer = ctx.llm(Phase::Code, prompt, None).await?;
+        code = extract_code(&answer);
+        start_num = None;
+        match (&previous, &code) {
+            (Some(p), Some(r)) => {
+                let prompt = render_prompt(
+                    ctx,
+                    "adaplanner/start_from",
+                    &[("previous", p), ("revised", r)],
+                )?;
+                start_num = first_digit(&ctx.llm(Phase::Code, prompt, None).await?);
+            }
+            (_, None) => ctx.note(
+                Phase::Code,
+                NoteKind::ParseError,
+                format!("no solution() function in the answer\n{answer}"),
+            )?,
+            (None, Some(_)) => {}
+        }
     }
+    Err(Stop::AttemptBudget)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::examples_check::{adaplanner_instance, assert_outside_suite, open};
+    use crate::prompt::PromptSet;
+
+    #[test]
+    fn every_example_solves_a_basic_instance_outside_the_suite_without_a_failed_assertion() {
+        let prompts = PromptSet::builtin();
+        for family in ["arm", "nav", "paint", "stack"] {
+            let text = prompts
+                .text(&format!("adaplanner/example_{family}"))
+                .unwrap();
+            let (task, instance) = adaplanner_instance(family);
+            assert!(!task.is_perturbed());
+            assert_outside_suite(task, &instance);
+            let mut env = open(task, &instance);
+            let mut head = format!("# Goal: {}\n# Initial state:\n", env.goal());
+            for line in env.initial_observation().lines() {
+                head.push_str(&format!("# {line}\n").replace("# \n", "#\n"));
+            }
+            assert!(
+                text.starts_with(&head),
+                "{family}: the header must be\n{head}"
+            );
+            let code = extract_code(text).unwrap();
+            let (mut run, mut y) = Run::start(&code, 1, methods(task.family()), Limits::default());
+            let mut reached = false;
+            loop {
+                match y {
+                    Yield::Call { method, args } => {
+                        assert!(!reached, "{family}: an action after the goal was reached");
+                        let o = env.step(&action_of(task.family(), &method, &args));
+                        assert!(o.ok, "{family}: {method} failed: {}", o.observation);
+                        reached = o.goal_reached;
+                        y = run.resume(o.observation);
+                    }
+                    Yield::Finished => break,
+                    Yield::Failed(e) => panic!("{family}: {e}"),
+                }
+            }
+            assert!(reached, "{family}: the example does not reach its goal");
+        }
+    }
+
+    #[test]
+    fn the_code_check_revises_only_on_yes_and_start_steps_take_the_first_digit() {
+        let fixed = "def solution(agent, start_from=1):\n    agent.check()";
+        assert_eq!(
+            revised_by_check(&format!("Yes\n[Revised code]\n```python\n{fixed}\n```")),
+            Some(format!("{fixed}\n"))
+        );
+        assert_eq!(
+            revised_by_check(&format!("No\n[Revised code]\n{fixed}")),
+            None
+        );
+        assert_eq!(revised_by_check("Yes, but no code follows"), None);
+        assert_eq!(first_digit("The versions differ from [Step 3] on"), Some(3));
+        assert_eq!(first_digit("step twelve"), None);
+    }
 
     #[test]
     fn method_calls_become_actions() {

@@ -32,9 +32,11 @@ fn prompt_error(e: PromptError) -> Stop {
     Stop::Model(crate::llm::LlmError::Config(e.to_string()))
 }
 
-/// The uncertainty sentence for baselines run with `--uncertain-prompt`, else empty.
-pub(crate) fn uncertainty(ctx: &Ctx, cfg: &AgentConfig) -> Result<String, Stop> {
-    if cfg.uncertain_prompt {
+/// The shared uncertainty text when `on` (InfoSeeker always, as its later seeking prompt
+/// says it; a baseline under `--uncertain-prompt`), else empty. No agent gets other words
+/// about uncertainty.
+pub(crate) fn uncertainty(ctx: &Ctx, on: bool) -> Result<String, Stop> {
+    if on {
         Ok(ctx
             .prompts()
             .text("common/uncertainty")
@@ -61,7 +63,9 @@ pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) ->
     let goal = ctx.goal();
     let observation = ctx.initial_observation();
     let pattern = action_pattern(ctx.task());
-    let uncertain = uncertainty(ctx, cfg)?;
+    // InfoSeeker's later seeking prompt always carries the shared uncertainty text; vanilla and
+    // ICL carry it under `--uncertain-prompt`.
+    let uncertain = uncertainty(ctx, which == PlanPrompt::InfoSeeker || cfg.uncertain_prompt)?;
     let mut history: Vec<Exchange> = Vec::new();
     let mut kept_insights: Vec<String> = Vec::new();
     loop {
@@ -89,6 +93,7 @@ pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) ->
                         ("goal", &goal),
                         ("history", &h),
                         ("observation", &observation),
+                        ("uncertainty", &uncertain),
                     ],
                 )?
             };

@@ -43,7 +43,7 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig, variant: Variant) -> Result<(
     let goal = ctx.goal();
     let state = ctx.initial_observation();
     let pattern = action_pattern(ctx.task());
-    let uncertain = uncertainty(ctx, cfg)?;
+    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
     let mut traces: VecDeque<String> = VecDeque::new();
     loop {
         let attempt = ctx.begin_attempt()?;

@@ -10,6 +10,8 @@ pub mod sandbox;
 
 mod adaplanner;
 mod bayes;
+#[cfg(test)]
+mod examples_check;
 mod history;
 mod human;
 mod infoseeker;

@@ -1,6 +1,7 @@
-//! ReAct: one action per model call, `think:` lines answered `OK.`, few-shot with one worked
-//! example of the task's family. One attempt; at most 2·K_max model calls (set by the runner).
-//! Each answer is cut at its first line break, as ReAct's own code asks the model to stop.
+//! ReAct: one action per model call, `think:` lines answered `OK.`, few-shot with two worked
+//! examples of the task's family (plain solutions of basic instances outside the suite). One
+//! attempt; at most 2·K_max model calls (set by the runner). Each answer is cut at its first
+//! line break, as ReAct's own code asks the model to stop.
 
 use super::AgentConfig;
 use super::ctx::{Ctx, Stop};
@@ -20,23 +21,23 @@ pub fn action_of(text: &str) -> String {
 
 pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
     ctx.begin_attempt()?;
-    let example_name = format!("react/example_{}", family_suffix(ctx.task()));
-    let example = ctx
+    let examples_name = format!("react/example_{}", family_suffix(ctx.task()));
+    let examples = ctx
         .prompts()
-        .text(&example_name)
+        .text(&examples_name)
         .map(str::to_string)
         .map_err(|e| Stop::Model(crate::llm::LlmError::Config(e.to_string())))?;
     let domain = ctx.domain().to_string();
     let goal = ctx.goal();
     let observation = ctx.initial_observation();
-    let uncertain = uncertainty(ctx, cfg)?;
+    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
     let mut transcript = String::new();
     loop {
         let prompt = render_prompt(
             ctx,
             "react/prompt",
             &[
-                ("example", &example),
+                ("examples", &examples),
                 ("domain", &domain),
                 ("goal", &goal),
                 ("observation", &observation),
@@ -67,6 +68,65 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::agent::examples_check::{assert_outside_suite, open, react_instances};
+    use crate::env::parse::{self as p, Meta as M};
+    use crate::prompt::PromptSet;
+
+    /// Replays one example's lines on its instance and rebuilds the text it must have: the
+    /// task, the initial state, then every `> line` with the real answer.
+    fn replayed(
+        example: &str,
+        task: crate::env::TaskId,
+        instance: &crate::env::Instance,
+    ) -> String {
+        let mut env = open(task, instance);
+        let mut out = format!(
+            "Your task is to: {}\nInitial state:\n{}\n",
+            env.goal(),
+            env.initial_observation()
+        );
+        let mut reached = false;
+        for line in example.lines().filter_map(|l| l.strip_prefix("> ")) {
+            assert!(!reached, "an action after the goal was reached: {line}");
+            let answer = match p::meta(line) {
+                Some(M::Think) => p::THINK_ANSWER.to_string(),
+                Some(M::End) => panic!("examples end where the goal is reached, not with End"),
+                None => {
+                    let o = env.step(line);
+                    reached = o.goal_reached;
+                    o.observation
+                }
+            };
+            out.push_str(&format!("> {line}\n{answer}\n"));
+        }
+        assert!(reached, "the example does not reach its goal");
+        out
+    }
+
+    #[test]
+    fn every_example_is_a_real_episode_of_a_basic_instance_outside_the_suite() {
+        let prompts = PromptSet::builtin();
+        for family in ["arm", "nav", "paint", "stack"] {
+            let text = prompts.text(&format!("react/example_{family}")).unwrap();
+            let examples: Vec<&str> = text.split("# Example ").skip(1).collect();
+            let instances = react_instances(family);
+            assert_eq!(examples.len(), 2, "{family}: ReAct shows two examples");
+            for (n, (example, (task, instance))) in examples.iter().zip(&instances).enumerate() {
+                assert!(!task.is_perturbed());
+                assert_outside_suite(*task, instance);
+                let body = example
+                    .split_once('\n')
+                    .map(|(head, body)| {
+                        assert_eq!(head.trim(), (n + 1).to_string());
+                        body
+                    })
+                    .unwrap();
+                let want = replayed(body, *task, instance);
+                assert_eq!(body, want, "{family} example {}:\n{want}", n + 1);
+            }
+        }
+    }
 
     #[test]
     fn first_line_without_marker() {

@@ -37,7 +37,7 @@ pub static BUILTIN: &[TemplateSpec] = &[
     template!(
         "infoseeker/seek_again",
         ["domain", "goal", "history"],
-        ["observation"]
+        ["observation", "uncertainty"]
     ),
     template!("infoseeker/extract", ["domain", "goal", "history"], []),
     template!(
@@ -47,7 +47,7 @@ pub static BUILTIN: &[TemplateSpec] = &[
     ),
     template!(
         "react/prompt",
-        ["example", "goal", "observation", "transcript"],
+        ["examples", "goal", "observation", "transcript"],
         ["domain", "uncertainty"]
     ),
     template!("react/example_arm", [], []),
@@ -61,9 +61,11 @@ pub static BUILTIN: &[TemplateSpec] = &[
     ),
     template!(
         "adaplanner/fix",
-        ["api", "example", "goal", "state", "code", "error"],
-        ["domain", "uncertainty"]
+        ["api", "example", "goal", "state", "error"],
+        ["domain", "uncertainty", "code"]
     ),
+    template!("adaplanner/check", ["code"], []),
+    template!("adaplanner/start_from", ["previous", "revised"], []),
     template!("adaplanner/api_arm", [], []),
     template!("adaplanner/api_nav", [], []),
     template!("adaplanner/api_paint", [], []),
