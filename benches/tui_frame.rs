@@ -30,6 +30,7 @@ fn trace() -> Vec<Event> {
         max_attempts: 20,
         wall_clock_ms: None,
         seed: None,
+        repeat: 0,
         started_at: String::new(),
     })];
     let mut step = 0;

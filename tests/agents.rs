@@ -561,3 +561,121 @@ async fn adaplanner_sandbox_stops_hostile_code_and_the_episode_goes_on() {
     // Four sandbox errors, the answer without code (a parse error), and the try it costs.
     assert_eq!(errors.len(), 6, "{errors:#?}");
 }
+
+// ---------------------------------------------------------------- where the goal was reached
+
+/// A seeking plan whose one step is the solution: the goal holds while seeking.
+fn seek_to_goal(task: TaskId) -> String {
+    json!({"Reasoning": "try the straight route", "Steps": [{"Goal": "see whether the move works", "Action Plan": solution(task, 0)}]})
+        .to_string()
+}
+
+#[tokio::test]
+async fn a_goal_reached_while_seeking_is_a_seek_success() {
+    use infoseeker::trace::SuccessPhase;
+    let task = TaskId::ArmBasic;
+    let (spec, _) = spec_with(task, AgentKind::Infoseeker, vec![seek_to_goal(task)]);
+    let r = run(spec).await;
+    assert!(r.summary.success, "{:?}", r.summary);
+    assert_eq!(r.summary.success_phase, Some(SuccessPhase::Seek));
+    assert_eq!(r.summary.llm_calls, 1, "no task plan was asked for");
+    assert!(actions(&r.events).iter().all(|(p, _)| *p == Phase::Seek));
+    // The trace's end event carries it.
+    let Some(Event::Summary(end)) = r.events.last() else {
+        panic!("no summary event")
+    };
+    let line = serde_json::to_value(end).unwrap();
+    assert_eq!(line["success_phase"], "seek");
+}
+
+#[tokio::test]
+async fn a_goal_reached_by_a_task_plan_is_a_task_success_and_a_failure_has_no_phase() {
+    use infoseeker::trace::SuccessPhase;
+    let task = TaskId::ArmBasic;
+    let plan = solution(task, 0);
+    // InfoSeeker: a probe while seeking, the solution as the task plan.
+    let answers = vec![
+        seek_answer(task),
+        "- nothing unexpected".to_string(),
+        plan_answer("Solution Plan", &plan),
+    ];
+    let (spec, _) = spec_with(task, AgentKind::Infoseeker, answers);
+    let r = run(spec).await;
+    assert_eq!(
+        (r.summary.success, r.summary.success_phase),
+        (true, Some(SuccessPhase::Task))
+    );
+    // Any other agent's success is a task success.
+    let (spec, _) = spec_with(
+        task,
+        AgentKind::Vanilla,
+        vec![plan_answer("Solution Plan", &plan)],
+    );
+    assert_eq!(
+        run(spec).await.summary.success_phase,
+        Some(SuccessPhase::Task)
+    );
+    // A failure has none, in the summary and in the trace's end event.
+    let stuck = plan_answer("Solution Plan", &["Move 9.0 9.0".to_string()]);
+    let (mut spec, _) = spec_with(task, AgentKind::Vanilla, vec![stuck.clone(), stuck]);
+    spec.limits.max_attempts = 2;
+    let r = run(spec).await;
+    assert!(!r.summary.success);
+    assert_eq!(r.summary.success_phase, None);
+    let Some(Event::Summary(end)) = r.events.last() else {
+        panic!("no summary event")
+    };
+    assert_eq!(
+        serde_json::to_value(end).unwrap()["success_phase"],
+        serde_json::Value::Null
+    );
+}
+
+#[test]
+fn run_prints_the_success_phase_in_its_summary_line_and_transcript() {
+    let task = TaskId::ArmBasic;
+    let dir = tempfile::tempdir().unwrap();
+    let answers = dir.path().join("answers.json");
+    std::fs::write(&answers, json!([seek_to_goal(task)]).to_string()).unwrap();
+    let model = format!("scripted:{}", answers.display());
+    let run = |json: bool| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_infoseeker"));
+        cmd.args(["run", "--task", "arm/basic", "--agent", "infoseeker"])
+            .args(["--model", &model]);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let out = run(true);
+    let summary: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    for key in [
+        "success",
+        "steps",
+        "attempts",
+        "llm_calls",
+        "tokens_in",
+        "tokens_out",
+        "wall_ms",
+        "success_phase",
+    ] {
+        assert!(summary.get(key).is_some(), "{key} missing from {summary}");
+    }
+    assert_eq!(summary["success_phase"], "seek");
+    let text = run(false);
+    let last = text
+        .lines()
+        .rfind(|l| l.starts_with("Success") || l.starts_with("Failure"))
+        .unwrap();
+    assert!(
+        last.starts_with("Success")
+            && last.ends_with("the goal was reached during information seeking"),
+        "{last}"
+    );
+}

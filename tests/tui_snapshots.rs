@@ -78,6 +78,7 @@ fn episode(task: TaskId) -> Vec<Event> {
             max_attempts: 20,
             wall_clock_ms: None,
             seed: None,
+            repeat: 0,
             started_at: String::new(),
         }),
         Event::Attempt { n: 1 },
@@ -163,6 +164,7 @@ fn episode(task: TaskId) -> Vec<Event> {
         cost_usd: None,
         bits_per_step: None,
         failure: None,
+        success_phase: None,
     }));
     events
 }

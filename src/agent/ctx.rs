@@ -6,9 +6,9 @@ use super::control::{Control, Position, Update};
 use super::observer::Observer;
 use crate::env::parse::{self, Meta};
 use crate::env::{Env, Outcome, TaskId};
-use crate::llm::{Llm, LlmError, Request, Response};
+use crate::llm::{CallScope, Llm, LlmError, Request, Response};
 use crate::prompt::{Prompt, PromptSet};
-use crate::trace::{Event, NoteKind, Phase, TraceWriter};
+use crate::trace::{Event, NoteKind, Phase, SuccessPhase, TraceWriter};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -114,11 +114,15 @@ pub struct Tally {
     pub tokens_in: u64,
     pub tokens_out: u64,
     pub cost_usd: Option<f64>,
+    /// Where the goal first held: set by the action that reached it.
+    pub success_phase: Option<SuccessPhase>,
 }
 
 pub struct Ctx {
     env: Env,
     llm: Option<Arc<dyn Llm>>,
+    /// The episode's identity, attached with the call's index to every live model request.
+    episode: Option<String>,
     prompts: PromptSet,
     limits: Limits,
     generation: Generation,
@@ -149,6 +153,9 @@ impl std::fmt::Debug for Ctx {
 pub struct CtxParts {
     pub env: Env,
     pub llm: Option<Arc<dyn Llm>>,
+    /// The episode's identity for the response cache (`None`: requests are cached by their
+    /// content alone).
+    pub episode: Option<String>,
     pub prompts: PromptSet,
     pub limits: Limits,
     pub generation: Generation,
@@ -166,6 +173,7 @@ impl Ctx {
         Ctx {
             env: parts.env,
             llm: parts.llm,
+            episode: parts.episode,
             prompts: parts.prompts,
             limits: parts.limits,
             generation: parts.generation,
@@ -381,6 +389,7 @@ impl Ctx {
             } else {
                 None
             },
+            scope: None,
         };
         let attempt = self.tally.attempts;
         let result = match self.replay.pop_front() {
@@ -411,7 +420,18 @@ impl Ctx {
                     describe(&other)
                 )));
             }
-            None => self.call_live(phase, &prompt.template, &request).await,
+            None => {
+                // The call's identity goes to the model wrappers (the cache keys by it); the
+                // recorded request stays without it.
+                let scoped = Request {
+                    scope: self.episode.as_ref().map(|episode| CallScope {
+                        episode: episode.clone(),
+                        index: self.tally.llm_calls,
+                    }),
+                    ..request.clone()
+                };
+                self.call_live(phase, &prompt.template, &scoped).await
+            }
         };
         self.tally.llm_calls += 1;
         match result {
@@ -593,6 +613,7 @@ impl Ctx {
             })?;
         }
         if outcome.goal_reached {
+            self.tally.success_phase = Some(SuccessPhase::of(phase));
             return Err(Stop::Success);
         }
         Ok(Exchange {

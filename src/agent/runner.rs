@@ -19,6 +19,9 @@ pub struct EpisodeSpec {
     pub instance: usize,
     pub agent: AgentKind,
     pub config: AgentConfig,
+    /// 0-based repeat (`bench --repeats`): repeats are different episodes, also to the
+    /// response cache.
+    pub repeat: u32,
     pub llm: Option<Arc<dyn Llm>>,
     pub prompts: PromptSet,
     pub limits: Limits,
@@ -42,6 +45,7 @@ impl EpisodeSpec {
             instance,
             agent,
             config: AgentConfig::default(),
+            repeat: 0,
             llm: None,
             prompts: PromptSet::builtin(),
             limits: Limits::default(),
@@ -75,6 +79,36 @@ pub struct EpisodeResult {
     /// Every event, header first, summary last.
     pub events: Vec<Event>,
     pub trace_path: Option<PathBuf>,
+}
+
+/// The episode's identity for the response cache: suite, task, instance, agent with its
+/// switches, model, seed and repeat, as canonical JSON. Budgets, prompts and the program
+/// version are left out: they change a call only through its request, which the cache key
+/// holds as well, so a rerun with a larger budget replays the calls both runs share.
+pub fn episode_identity(h: &Header) -> String {
+    #[derive(serde::Serialize)]
+    struct Identity<'a> {
+        suite: &'a str,
+        task: &'a str,
+        instance: usize,
+        agent: &'a str,
+        agent_config: &'a std::collections::BTreeMap<String, serde_json::Value>,
+        model: &'a str,
+        seed: Option<u64>,
+        repeat: u32,
+    }
+    let id = Identity {
+        suite: &h.suite,
+        task: &h.task,
+        instance: h.instance,
+        agent: &h.agent,
+        agent_config: &h.agent_config,
+        model: &h.model,
+        seed: h.seed,
+        repeat: h.repeat,
+    };
+    // Plain data with derived impls (maps with string keys) always serialises.
+    serde_json::to_string(&id).unwrap_or_else(|_| format!("{h:?}"))
 }
 
 /// RFC 3339 time of now, UTC, to the second.
@@ -128,8 +162,10 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         max_attempts: spec.limits.max_attempts,
         wall_clock_ms: spec.limits.wall_clock.map(|d| d.as_millis() as u64),
         seed: spec.generation.seed,
+        repeat: spec.repeat,
         started_at: now_rfc3339(),
     };
+    let episode = episode_identity(&header);
     let replay = match spec.replay {
         Some((events, upto)) => {
             let body: Vec<Event> = events
@@ -155,6 +191,7 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
     let mut ctx = Ctx::new(CtxParts {
         env,
         llm: spec.llm.clone(),
+        episode: Some(episode),
         prompts: spec.prompts,
         limits,
         generation: spec.generation,
@@ -221,6 +258,7 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         cost_usd: tally.cost_usd,
         bits_per_step,
         failure,
+        success_phase: if success { tally.success_phase } else { None },
     };
     let last = Event::Summary(summary.clone());
     if let Some(w) = trace.as_mut() {

@@ -29,6 +29,7 @@ pub fn episode_spec(
 ) -> EpisodeSpec {
     let mut spec = EpisodeSpec::new(key.task, key.instance, key.agent);
     spec.config = key.config.clone();
+    spec.repeat = key.repeat;
     spec.limits = Limits {
         max_steps: key.max_steps,
         max_attempts: key.max_attempts,

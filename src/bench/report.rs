@@ -1,6 +1,7 @@
 //! The report over one or more store files: rows agent × model (× non-default setting),
 //! columns the eleven configurations; success rates with Wilson intervals, mean steps to
-//! success, how episodes ended, and the success-versus-steps and -attempts curves.
+//! success, where the goal was reached (seeking or task plan), how episodes ended, and the
+//! success-versus-steps and -attempts curves.
 
 use super::chart::{Series, line_chart};
 use super::plan::prompts_hash;
@@ -64,6 +65,10 @@ pub struct RowKey {
 pub struct Cell {
     pub successes: u64,
     pub n: u64,
+    /// Successes whose goal first held during an information-seeking plan.
+    pub seek: u64,
+    /// Successes whose goal first held during a task plan (or another agent's action).
+    pub task: u64,
     /// Sum of steps over the successful episodes.
     steps_to_success: u64,
 }
@@ -77,6 +82,11 @@ impl Cell {
     }
     pub fn mean_steps_to_success(&self) -> Option<f64> {
         (self.successes > 0).then(|| self.steps_to_success as f64 / self.successes as f64)
+    }
+    /// Successes stored without their phase (InfoSeeker rows of stores from before it was
+    /// recorded).
+    pub fn phase_unknown(&self) -> u64 {
+        self.successes.saturating_sub(self.seek + self.task)
     }
 }
 
@@ -101,6 +111,8 @@ impl Row {
         for c in self.cells.values() {
             t.successes += c.successes;
             t.n += c.n;
+            t.seek += c.seek;
+            t.task += c.task;
             t.steps_to_success += c.steps_to_success;
         }
         t
@@ -219,6 +231,11 @@ pub fn build(merged: &Merged) -> Report {
         if success {
             cell.successes += 1;
             cell.steps_to_success += e.steps.unwrap_or(0).max(0) as u64;
+            match e.success_phase.as_deref() {
+                Some("seek") => cell.seek += 1,
+                Some("task") => cell.task += 1,
+                _ => {}
+            }
         }
         *row.stops
             .entry(e.stop.clone().unwrap_or_else(|| "unknown".into()))
@@ -341,6 +358,35 @@ impl Report {
         out
     }
 
+    /// Successes by where the goal first held: `seek n / task n` (and `unknown n` for
+    /// successes stored without it).
+    pub fn phases_table_md(&self) -> String {
+        let mut head = self.head();
+        head.extend(TaskId::ALL.iter().map(|t| t.as_str().to_string()));
+        head.push("all".to_string());
+        let mut out = md_row(&head);
+        out.push_str(&md_row(&vec!["---".to_string(); head.len()]));
+        let fmt = |c: &Cell| {
+            if c.n == 0 {
+                return "–".to_string();
+            }
+            let mut s = format!("seek {} / task {}", c.seek, c.task);
+            if c.phase_unknown() > 0 {
+                let _ = write!(s, " / unknown {}", c.phase_unknown());
+            }
+            s
+        };
+        for (k, r) in &self.rows {
+            let mut cells = self.lead(k);
+            for t in TaskId::ALL {
+                cells.push(r.cells.get(&t).map_or("–".to_string(), fmt));
+            }
+            cells.push(fmt(&r.total()));
+            out.push_str(&md_row(&cells));
+        }
+        out
+    }
+
     /// How the finished episodes ended, and the failure categories where recorded.
     pub fn endings_table_md(&self) -> String {
         let stops: std::collections::BTreeSet<&String> =
@@ -380,6 +426,11 @@ impl Report {
             out,
             "## Success rate, % [Wilson 95% interval] n\n\n{}",
             self.success_table_md()
+        );
+        let _ = writeln!(
+            out,
+            "## Successes by where the goal was reached: information-seeking plan (seek) or task plan (task)\n\n{}",
+            self.phases_table_md()
         );
         let _ = writeln!(
             out,
@@ -426,7 +477,8 @@ impl Report {
         out
     }
 
-    /// Table 1 as CSV: per configuration the rate, the interval bounds and n (fractions).
+    /// Table 1 as CSV: per configuration the rate, the interval bounds and n (fractions), the
+    /// mean steps to success; then, per configuration, the successes by phase.
     pub fn csv(&self) -> String {
         let mut head = vec![
             "agent".to_string(),
@@ -438,15 +490,25 @@ impl Report {
                 head.push(format!("{t} {suffix}"));
             }
         }
+        for t in TaskId::ALL.iter().map(|t| t.as_str()).chain(["all"]) {
+            for suffix in [
+                "successes_seek",
+                "successes_task",
+                "successes_phase_unknown",
+            ] {
+                head.push(format!("{t} {suffix}"));
+            }
+        }
         let mut out = csv_line(&head);
         for (k, r) in &self.rows {
             let mut cells = vec![k.agent.clone(), k.model.clone(), k.setting.clone()];
             let total = r.total();
-            let all = TaskId::ALL
+            let all: Vec<Cell> = TaskId::ALL
                 .iter()
                 .map(|t| r.cells.get(t).cloned().unwrap_or_default())
-                .chain([total]);
-            for c in all {
+                .chain([total])
+                .collect();
+            for c in &all {
                 match c.rate() {
                     Some(p) => {
                         let (lo, hi) = c.interval();
@@ -463,6 +525,9 @@ impl Report {
                         std::iter::repeat_n(String::new(), 3).chain(["0".into(), String::new()]),
                     ),
                 }
+            }
+            for c in &all {
+                cells.extend([c.seek, c.task, c.phase_unknown()].map(|v| v.to_string()));
             }
             out.push_str(&csv_line(&cells));
         }
@@ -584,5 +649,70 @@ mod tests {
                 .success_table_md()
                 .starts_with("| agent | model | setting |")
         );
+    }
+
+    #[test]
+    fn successes_are_counted_by_where_the_goal_was_reached() {
+        let with = |key: &str, task: &str, phase: Option<&str>, success: bool| {
+            let mut r = rec(key, task, "infoseeker", success, 5);
+            r.model = "openai:x".into();
+            r.success_phase = phase.map(str::to_string);
+            r
+        };
+        let report = build(&Merged {
+            episodes: vec![
+                with("a", "arm/basic", Some("seek"), true),
+                with("b", "arm/basic", Some("task"), true),
+                with("c", "arm/basic", Some("task"), true),
+                with("d", "arm/basic", None, false),
+                with("e", "paint/basic", Some("seek"), true),
+                // A success stored before the phase was recorded.
+                with("f", "paint/basic", None, true),
+                rec("g", "nav/basic", "bayes", true, 9),
+            ],
+            duplicates: 0,
+        });
+        let md = report.phases_table_md();
+        let line = |agent: &str| {
+            md.lines()
+                .find(|l| l.starts_with(&format!("| {agent} |")))
+                .unwrap_or_else(|| panic!("no {agent} row in\n{md}"))
+                .to_string()
+        };
+        // Columns: agent, model, the eleven configurations, all.
+        let cells = |l: String| -> Vec<String> {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        };
+        let info = cells(line("infoseeker"));
+        assert_eq!(info.len(), 2 + 11 + 1);
+        assert_eq!(info[2], "seek 1 / task 2", "arm/basic");
+        assert_eq!(info[4], "seek 1 / task 0 / unknown 1", "paint/basic");
+        assert_eq!(info[3], "–", "arm/perturbed has no episodes");
+        assert_eq!(info[13], "seek 2 / task 2 / unknown 1", "all");
+        let bayes = cells(line("bayes"));
+        assert_eq!(bayes[7], "seek 0 / task 1", "nav/basic");
+        assert!(
+            report
+                .markdown()
+                .contains("## Successes by where the goal was reached")
+        );
+        let csv = report.csv();
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let row: Vec<&str> = csv
+            .lines()
+            .find(|l| l.starts_with("infoseeker,"))
+            .unwrap()
+            .split(',')
+            .collect();
+        assert_eq!(head.len(), row.len());
+        let col = |name: &str| row[head.iter().position(|h| *h == name).unwrap()];
+        assert_eq!(col("arm/basic successes_seek"), "1");
+        assert_eq!(col("arm/basic successes_task"), "2");
+        assert_eq!(col("paint/basic successes_phase_unknown"), "1");
+        assert_eq!(col("all successes_seek"), "2");
+        assert_eq!(col("arm/basic n"), "4");
     }
 }

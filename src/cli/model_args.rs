@@ -114,14 +114,27 @@ impl ModelOptions {
     }
 
     /// The backend for `--model`, behind the cache (unless `--cache off`, or replay/scripted,
-    /// which are exact already) and the default generation options.
+    /// which are exact already) and the default generation options. What a person should know
+    /// about the cache file (responses of an earlier version) is printed on stderr.
     pub fn build(&self) -> anyhow::Result<Arc<dyn Llm>> {
+        let (llm, notices) = self.build_with_notices()?;
+        for n in notices {
+            eprintln!("note: {n}");
+        }
+        Ok(llm)
+    }
+
+    /// [`ModelOptions::build`], handing the notices to the caller instead of printing them
+    /// (the playground owns the terminal).
+    pub fn build_with_notices(&self) -> anyhow::Result<(Arc<dyn Llm>, Vec<String>)> {
         let spec = self.spec()?;
         let mut llm = from_spec(spec, &self.backend_options()?)?;
+        let mut notices = Vec::new();
         let recorded = spec.starts_with("replay:") || spec.starts_with("scripted:");
         if self.cache != CacheMode::Off && !recorded {
             let path = self.cache_path()?;
             let cache = ResponseCache::open(&path)?;
+            notices.extend(cache.notice());
             llm = Arc::new(CachedLlm::new(llm, Arc::new(cache), self.cache));
         }
         let defaults = RequestDefaults {
@@ -132,6 +145,6 @@ impl ModelOptions {
         if !defaults.is_empty() {
             llm = Arc::new(WithDefaults::new(llm, defaults));
         }
-        Ok(llm)
+        Ok((llm, notices))
     }
 }

@@ -228,9 +228,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         spec.limits = args.budget.limits()?;
         spec.prompts = load_prompts(args.prompts.as_ref())?;
         spec.trace_path = args.trace.clone();
-        // Temperature, seed and token limits are filled in by the model wrapper.
+        // Temperature and token limits are filled in by the model wrapper; the seed is also
+        // the episode's (its trace header and its identity to the response cache).
         spec.generation = Generation {
             structured: args.model.wants_structured(),
+            seed: args.model.seed,
             ..Generation::default()
         };
         if agent.needs_model() {
@@ -266,7 +268,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
                 "success": s.success, "steps": s.steps, "attempts": s.attempts,
                 "llm_calls": s.llm_calls, "tokens_in": s.tokens_in, "tokens_out": s.tokens_out,
                 "wall_ms": s.wall_ms, "stop": s.stop, "cost_usd": s.cost_usd,
-                "bits_per_step": s.bits_per_step, "failure": s.failure,
+                "success_phase": s.success_phase, "bits_per_step": s.bits_per_step,
+                "failure": s.failure,
             });
             println!("{line}");
         } else {
@@ -279,7 +282,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
                 s.tokens_in,
                 s.tokens_out,
                 s.wall_ms as f64 / 1000.0,
-                s.failure.as_ref().map(|f| format!(" — {f} failure")).unwrap_or_default()
+                match (&s.failure, s.success_phase) {
+                    (Some(f), _) => format!(" — {f} failure"),
+                    (None, Some(p)) => format!(" — {}", p.describe()),
+                    (None, None) => String::new(),
+                }
             );
             if let Some(p) = &result.trace_path {
                 println!("Trace: {}", p.display());

@@ -60,9 +60,21 @@ impl Message {
     }
 }
 
-/// One model request: messages and every generation option. Its canonical JSON is the cache
-/// key and what `replay:` compares.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Which call of which episode a request is: the Ctx attaches it to every request it sends, so
+/// that the response cache keeps apart identical prompts of one episode and those of different
+/// episodes. It is never sent to a model nor recorded.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct CallScope {
+    /// The episode's identity (suite, task, instance, agent and its switches, model, seed,
+    /// repeat), as canonical text.
+    pub episode: String,
+    /// The call's 0-based position among the episode's model calls.
+    pub index: u32,
+}
+
+/// One model request: messages and every generation option. Its canonical JSON is what the
+/// cache key hashes and what `replay:` compares; the scope travels beside it, unserialised.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Request {
     pub messages: Vec<Message>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -76,6 +88,32 @@ pub struct Request {
     /// A JSON schema the answer must follow, where the backend supports structured output.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub schema: Option<serde_json::Value>,
+    /// The episode call this request is, when it comes from an episode (`None`: a lone request
+    /// such as `infoseeker ask`, cached by its content alone).
+    #[serde(skip)]
+    pub scope: Option<CallScope>,
+}
+
+/// Two requests are equal when they send the same thing: the scope is not compared.
+impl PartialEq for Request {
+    fn eq(&self, other: &Self) -> bool {
+        // Destructured without `..`, so that a new field must be decided on here.
+        let Request {
+            messages,
+            temperature,
+            max_tokens,
+            seed,
+            stop,
+            schema,
+            scope: _,
+        } = self;
+        *messages == other.messages
+            && *temperature == other.temperature
+            && *max_tokens == other.max_tokens
+            && *seed == other.seed
+            && *stop == other.stop
+            && *schema == other.schema
+    }
 }
 
 impl Request {
@@ -84,6 +122,14 @@ impl Request {
         Request {
             messages: vec![Message::user(text)],
             ..Request::default()
+        }
+    }
+
+    /// The same request without its scope: what is sent and recorded.
+    pub fn unscoped(&self) -> Request {
+        Request {
+            scope: None,
+            ..self.clone()
         }
     }
 }

@@ -25,6 +25,23 @@ pub enum StoreError {
     WriterGone(String),
 }
 
+/// The success phase of a row stored before it was recorded, as an SQL expression over the row:
+/// `task` where nothing else was possible (a success of an agent without information-seeking
+/// plans: every agent but InfoSeeker, and InfoSeeker with `no_seek`), else NULL (an earlier
+/// InfoSeeker success: only its trace tells).
+macro_rules! derived_success_phase {
+    () => {
+        "CASE WHEN success = 1
+            AND (agent <> 'infoseeker'
+                 OR CASE WHEN json_valid(agent_config)
+                         THEN json_extract(agent_config, '$.no_seek') END = 1)
+         THEN 'task' END"
+    };
+}
+
+/// [`derived_success_phase!`] for readers of files not yet migrated.
+pub const DERIVED_SUCCESS_PHASE: &str = derived_success_phase!();
+
 /// Every migration of the file, in order. Never edit one that has shipped: append.
 const MIGRATIONS: &[&str] = &[
     // 0 -> 1: runs and episodes.
@@ -72,6 +89,14 @@ const MIGRATIONS: &[&str] = &[
         finished_at TEXT NOT NULL
     );
     CREATE INDEX IF NOT EXISTS episodes_by_cell ON episodes(agent, model, task);",
+    // 1 -> 2: where the goal was reached (`seek` or `task`; NULL without success), derived
+    // for the rows already there.
+    concat!(
+        "ALTER TABLE episodes ADD COLUMN success_phase TEXT;
+        UPDATE episodes SET success_phase = ",
+        derived_success_phase!(),
+        ";"
+    ),
 ];
 
 /// The schema version this program writes.
@@ -187,8 +212,90 @@ mod tests {
                 .unwrap()
                 .collect::<Result<_, _>>()
                 .unwrap();
-            assert_eq!(tables, ["episodes", "llm_cache", "runs"]);
+            assert_eq!(tables, ["episodes", "llm_responses", "runs"]);
         }
+    }
+
+    #[test]
+    fn a_version_one_store_gains_the_success_phase_where_it_can_be_told() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v1.db");
+        {
+            // A file as version 1 of the schema left it.
+            let conn = Connection::open(&path).unwrap();
+            conn.execute_batch(MIGRATIONS[0]).unwrap();
+            conn.pragma_update(None, "user_version", 1).unwrap();
+            conn.execute(
+                "INSERT INTO runs (created, command_line, suite, program_version)
+                 VALUES ('t', 'bench', 'v1', '0')",
+                [],
+            )
+            .unwrap();
+            for (key, agent, config, success) in [
+                ("a", "bayes", "{}", 1),
+                ("b", "vanilla", r#"{"uncertain_prompt":true}"#, 1),
+                ("c", "infoseeker", "{}", 1),
+                ("d", "infoseeker", r#"{"no_seek":true}"#, 1),
+                ("e", "infoseeker", "{}", 0),
+                ("f", "react", "{}", 0),
+                ("g", "infoseeker", "not json", 1),
+            ] {
+                conn.execute(
+                    "INSERT INTO episodes (episode_key, run_id, suite, task, instance, agent,
+                        agent_config, model, repeat, max_steps, max_attempts, generation, prompts,
+                        status, success, finished_at)
+                     VALUES (?1, 1, 'v1', 'arm/basic', 0, ?2, ?3, 'm', 0, 100, 20, '{}', 'p',
+                        'finished', ?4, 't')",
+                    rusqlite::params![key, agent, config, success],
+                )
+                .unwrap();
+            }
+        }
+        // Read-only, as `report` reads it, the file is not migrated: the values are derived.
+        let v1_before_migration: Vec<(String, Option<String>)> = {
+            let conn = open_read_only(&path).unwrap();
+            crate::store::results::load_episodes(&conn)
+                .unwrap()
+                .into_iter()
+                .map(|r| (r.episode_key, r.success_phase))
+                .collect()
+        };
+        let conn = open(&path).unwrap();
+        let v: u32 = conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))
+            .unwrap();
+        assert_eq!(v, 2);
+        let phases: Vec<(String, Option<String>)> = conn
+            .prepare("SELECT episode_key, success_phase FROM episodes ORDER BY episode_key")
+            .unwrap()
+            .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        let task = || Some("task".to_string());
+        assert_eq!(
+            phases,
+            [
+                ("a".into(), task()),
+                ("b".into(), task()),
+                ("c".into(), None),
+                ("d".into(), task()),
+                ("e".into(), None),
+                ("f".into(), None),
+                ("g".into(), None),
+            ]
+        );
+        // The rows load with the new column.
+        let rows = crate::store::results::load_episodes(&conn).unwrap();
+        let loaded: Vec<(String, Option<String>)> = rows
+            .into_iter()
+            .map(|r| (r.episode_key, r.success_phase))
+            .collect();
+        assert_eq!(loaded, phases);
+        assert_eq!(
+            v1_before_migration, phases,
+            "a reader of the old file sees the same"
+        );
     }
 
     #[test]

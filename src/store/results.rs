@@ -57,6 +57,9 @@ pub struct EpisodeRecord {
     pub success_step: Option<i64>,
     /// The planning attempt in which the goal was reached.
     pub success_attempt: Option<i64>,
+    /// Where the goal was reached: `seek` (an information-seeking plan) or `task`; NULL
+    /// without success, and for InfoSeeker successes stored before it was recorded.
+    pub success_phase: Option<String>,
     pub bits_per_step: Option<f64>,
     pub failure: Option<String>,
     pub error: Option<String>,
@@ -109,9 +112,9 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             model, repeat, seed, max_steps, max_attempts, wall_clock_ms, generation, prompts,
             status, success, steps, attempts, llm_calls, tokens_in, tokens_out, cost_usd, wall_ms,
             stop, success_step, success_attempt, bits_per_step, failure, error, trace_path,
-            finished_at)
+            finished_at, success_phase)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18,
-            ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32)
+            ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33)
          ON CONFLICT(episode_key) DO UPDATE SET
             run_id = excluded.run_id, status = excluded.status, success = excluded.success,
             steps = excluded.steps, attempts = excluded.attempts, llm_calls = excluded.llm_calls,
@@ -120,7 +123,7 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             success_step = excluded.success_step, success_attempt = excluded.success_attempt,
             bits_per_step = excluded.bits_per_step, failure = excluded.failure,
             error = excluded.error, trace_path = excluded.trace_path,
-            finished_at = excluded.finished_at",
+            finished_at = excluded.finished_at, success_phase = excluded.success_phase",
         params![
             e.episode_key,
             e.run_id,
@@ -154,6 +157,7 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             e.error,
             e.trace_path,
             e.finished_at,
+            e.success_phase,
         ],
     )?;
     tx.commit()?;
@@ -199,13 +203,26 @@ fn from_row(r: &Row<'_>) -> rusqlite::Result<EpisodeRecord> {
         error: r.get(29)?,
         trace_path: r.get(30)?,
         finished_at: r.get(31)?,
+        success_phase: r.get(32)?,
     })
 }
 
-/// Every episode row, in key order (stable across files and reruns).
+/// Every episode row, in key order (stable across files and reruns). A file opened read-only
+/// before its migration to schema version 2 gives each row the success phase the migration
+/// would derive.
 pub fn load_episodes(conn: &Connection) -> Result<Vec<EpisodeRecord>, StoreError> {
+    let has_phase: bool = conn.query_row(
+        "SELECT EXISTS (SELECT 1 FROM pragma_table_info('episodes') WHERE name = 'success_phase')",
+        [],
+        |r| r.get(0),
+    )?;
+    let phase = if has_phase {
+        "success_phase"
+    } else {
+        super::migrate::DERIVED_SUCCESS_PHASE
+    };
     let mut stmt = conn.prepare(&format!(
-        "SELECT {COLUMNS} FROM episodes ORDER BY episode_key"
+        "SELECT {COLUMNS}, {phase} FROM episodes ORDER BY episode_key"
     ))?;
     let rows = stmt.query_map([], from_row)?.collect::<Result<_, _>>()?;
     Ok(rows)
@@ -246,6 +263,7 @@ pub(crate) mod tests {
             stop: Some(if success { "success" } else { "step_budget" }.to_string()),
             success_step: success.then_some(3),
             success_attempt: success.then_some(1),
+            success_phase: success.then(|| "task".to_string()),
             bits_per_step: None,
             failure: None,
             error: None,
@@ -285,6 +303,27 @@ pub(crate) mod tests {
         let rows = load_episodes(&conn).unwrap();
         assert_eq!(rows.len(), 1);
         assert_eq!(rows[0], record("k1", FINISHED, true));
+    }
+
+    #[test]
+    fn the_success_phase_round_trips() {
+        let (_dir, mut conn) = store();
+        let mut seek = record("k1", FINISHED, true);
+        seek.success_phase = Some("seek".to_string());
+        let failed = record("k2", FINISHED, false);
+        assert_eq!(failed.success_phase, None);
+        record_episode(&mut conn, &seek).unwrap();
+        record_episode(&mut conn, &failed).unwrap();
+        let rows = load_episodes(&conn).unwrap();
+        assert_eq!(rows, [seek, failed]);
+        let raw: Option<String> = conn
+            .query_row(
+                "SELECT success_phase FROM episodes WHERE episode_key = 'k1'",
+                [],
+                |r| r.get(0),
+            )
+            .unwrap();
+        assert_eq!(raw.as_deref(), Some("seek"));
     }
 
     #[test]

@@ -42,6 +42,53 @@ impl Phase {
     }
 }
 
+/// Where the goal first held in a successful episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SuccessPhase {
+    /// During the execution of an information-seeking plan (InfoSeeker's seeking phase).
+    Seek,
+    /// During a task plan, or any other agent's action.
+    Task,
+}
+
+impl SuccessPhase {
+    /// The phase of the action that reached the goal: only an information-seeking plan's
+    /// execution is `seek`.
+    pub fn of(phase: Phase) -> Self {
+        match phase {
+            Phase::Seek => SuccessPhase::Seek,
+            _ => SuccessPhase::Task,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SuccessPhase::Seek => "seek",
+            SuccessPhase::Task => "task",
+        }
+    }
+
+    /// Where the goal was reached, in words.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SuccessPhase::Seek => "the goal was reached during information seeking",
+            SuccessPhase::Task => "the goal was reached by a task plan",
+        }
+    }
+}
+
+impl std::str::FromStr for SuccessPhase {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "seek" => Ok(SuccessPhase::Seek),
+            "task" => Ok(SuccessPhase::Task),
+            other => Err(format!("'{other}' is not a success phase (seek or task)")),
+        }
+    }
+}
+
 /// The first line of every trace.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Header {
@@ -63,6 +110,9 @@ pub struct Header {
     pub wall_clock_ms: Option<u64>,
     #[serde(default)]
     pub seed: Option<u64>,
+    /// 0-based repeat of the episode (`bench --repeats`); 0 for `run` and the playground.
+    #[serde(default)]
+    pub repeat: u32,
     /// Wall-clock start, RFC 3339 (a timestamp: ignored when traces are compared).
     #[serde(default)]
     pub started_at: String,
@@ -199,6 +249,9 @@ pub struct Summary {
     /// For failures: `information-seeking` or `downstream` (see the ideal observer).
     #[serde(default)]
     pub failure: Option<String>,
+    /// For successes: where the goal first held (`seek` or `task`); `null` otherwise.
+    #[serde(default)]
+    pub success_phase: Option<SuccessPhase>,
 }
 
 #[derive(Debug, thiserror::Error)]

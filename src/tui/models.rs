@@ -27,5 +27,8 @@ pub fn build(
         model: Some(spec.to_string()),
         ..Default::default()
     };
-    opts.build().map(Some).map_err(|e| format!("{e:#}"))
+    // Printing would tear the screen; the command-line tools show the cache's notices.
+    opts.build_with_notices()
+        .map(|(llm, _notices)| Some(llm))
+        .map_err(|e| format!("{e:#}"))
 }

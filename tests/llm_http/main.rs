@@ -3,6 +3,7 @@
 //! connections dropped without an answer). Every failure must end in recovery or the right
 //! typed error within a bounded time.
 
+mod episode_cache;
 mod server;
 
 use infoseeker::llm::cached::CachedLlm;
@@ -100,6 +101,7 @@ async fn openai_answer_carries_key_options_usage_and_cost() {
         seed: Some(5),
         stop: vec!["\n\n".into()],
         schema: None,
+        scope: None,
     };
     let r = bounded(llm.complete(&req, None)).await.unwrap();
     assert_eq!(r.text, "Move 2.0 0.0");
@@ -650,6 +652,7 @@ fn header() -> Header {
         max_attempts: 20,
         wall_clock_ms: None,
         seed: None,
+        repeat: 0,
         started_at: String::new(),
     }
 }

@@ -48,6 +48,7 @@ fn header() -> Event {
         max_attempts: 20,
         wall_clock_ms: None,
         seed: None,
+        repeat: 0,
         started_at: String::new(),
     })
 }
@@ -301,6 +302,7 @@ fn a_recorded_trace_steps_by_event_and_phase() {
         cost_usd: None,
         bits_per_step: None,
         failure: None,
+        success_phase: None,
     }));
     a.load_recorded(t, "x.jsonl".into());
     assert_eq!(a.upto(), 0);
