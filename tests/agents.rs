@@ -675,7 +675,7 @@ fn run_prints_the_success_phase_in_its_summary_line_and_transcript() {
         .unwrap();
     assert!(
         last.starts_with("Success")
-            && last.ends_with("the goal was reached during information seeking"),
+            && last.ends_with("goal reached during an information-seeking plan"),
         "{last}"
     );
 }

@@ -72,8 +72,8 @@ impl SuccessPhase {
     /// Where the goal was reached, in words.
     pub fn describe(self) -> &'static str {
         match self {
-            SuccessPhase::Seek => "the goal was reached during information seeking",
-            SuccessPhase::Task => "the goal was reached by a task plan",
+            SuccessPhase::Seek => "goal reached during an information-seeking plan",
+            SuccessPhase::Task => "goal reached by a task plan or action",
         }
     }
 }
