@@ -8,7 +8,7 @@
 use async_trait::async_trait;
 use infoseeker::agent::{AgentConfig, AgentKind};
 use infoseeker::bench::exec::{EpisodeSetup, standard};
-use infoseeker::bench::plan::{GenerationKey, Matrix, prompts_hash};
+use infoseeker::bench::matrix::{GenerationKey, Matrix, prompts_hash};
 use infoseeker::bench::{BenchOptions, run_bench};
 use infoseeker::env::{SUITE, TaskId};
 use infoseeker::llm::{Llm, LlmError, Request, Response, TokenSink, Usage};
@@ -97,7 +97,7 @@ fn main() {
         } else {
             let base = loopback_server(latency).await;
             let spec = format!("openai-compat:{base}#loopback");
-            let opts = infoseeker::cli::model_args::ModelOptions {
+            let opts = infoseeker::llm::options::ModelOptions {
                 model: Some(spec.clone()),
                 cache: infoseeker::store::cache::CacheMode::Off,
                 ..Default::default()

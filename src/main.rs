@@ -9,7 +9,8 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // Errors quote outside text (a task name, a model's answer, a file's contents).
+            eprintln!("error: {}", infoseeker::text::sanitize(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     }

@@ -1,7 +1,7 @@
 //! The reference agent on the whole suite, and the ideal observer beside other agents.
 
-use infoseeker::agent::observer::for_task;
 use infoseeker::agent::{AgentConfig, AgentKind, EpisodeSpec, run_episode};
+use infoseeker::bayes::observer::for_task;
 use infoseeker::env::{Env, INSTANCES, TaskId};
 use infoseeker::trace::{Event, StopReason};
 

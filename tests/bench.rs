@@ -4,7 +4,7 @@
 
 use infoseeker::agent::{AgentConfig, AgentKind};
 use infoseeker::bench::exec::{EpisodeSetup, episode_spec};
-use infoseeker::bench::plan::{EpisodeKey, GenerationKey, Matrix, prompts_hash};
+use infoseeker::bench::matrix::{EpisodeKey, GenerationKey, Matrix, prompts_hash};
 use infoseeker::bench::pool::EpisodeFuture;
 use infoseeker::bench::report::{build, load};
 use infoseeker::bench::{BenchOptions, BenchOutcome, Executor, run_bench};

@@ -328,3 +328,47 @@ fn sgr_params(s: &str) -> Vec<String> {
     }
     out
 }
+
+/// A newcomer's first run: an empty cache, so the embedded model is fetched and loaded while
+/// the playground is on screen. Nothing may write to the terminal behind its back: the screen
+/// after the fetch must be what Ctrl-L (repaint everything) draws.
+#[test]
+fn first_run_fetches_the_model_without_drawing_over_the_screen() {
+    let Some(t) = Tmux::start("first-run") else {
+        return;
+    };
+    t.tmux(&["resize-window", "-t", "t", "-x", "120", "-y", "40"]);
+    // HOME is the test's own, so the cache directory (and pip's) starts empty.
+    t.run("", "");
+    t.wait_for(&["Trajectory"]);
+    t.keys(&["s"]);
+    let deadline = Instant::now() + Duration::from_secs(240);
+    while !t.screen().contains("is answering") {
+        assert!(
+            Instant::now() < deadline,
+            "the model was not fetched and loaded:\n{}",
+            t.screen()
+        );
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    // A still screen: the scripted agent (the last in the list) with no script ends at once,
+    // so nothing streams or ticks.
+    t.keys(&["A"]);
+    t.wait_for(&["Agent (Enter picks)"]);
+    for _ in 0..9 {
+        t.keys(&["Down"]);
+    }
+    t.keys(&["Enter"]);
+    t.wait_for(&["│ scripted │", "ended:"]);
+    std::thread::sleep(Duration::from_millis(500));
+    let before = t.screen();
+    t.keys(&["C-l"]);
+    std::thread::sleep(Duration::from_millis(500));
+    let after = t.screen();
+    assert_eq!(
+        before, after,
+        "something drew over the playground during the first run"
+    );
+    t.keys(&["q"]);
+    t.assert_cooked();
+}

@@ -5,10 +5,8 @@
 //! run starts there (the first three tries; later ones start at step 1). Six tries at most; the
 //! environment is never reset.
 
-use super::AgentConfig;
 use super::ctx::{Ctx, Stop};
 use super::history::family_suffix;
-use super::infoseeker::{render_prompt, uncertainty};
 use super::sandbox::{CodeError, Limits, Method, Run, Value, Yield, extract_code};
 use crate::env::Family;
 use crate::trace::{NoteKind, Phase};
@@ -128,37 +126,20 @@ fn first_digit(answer: &str) -> Option<u32> {
     answer.chars().find_map(|c| c.to_digit(10))
 }
 
-pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
+pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     let family = ctx.task().family();
     let suffix = family_suffix(ctx.task());
-    let text_of = |ctx: &Ctx, name: &str| {
-        ctx.prompts()
-            .text(name)
-            .map(str::to_string)
-            .map_err(|e| Stop::Model(crate::llm::LlmError::Config(e.to_string())))
-    };
-    let api = text_of(ctx, &format!("adaplanner/api_{suffix}"))?;
-    let example = text_of(ctx, &format!("adaplanner/example_{suffix}"))?;
-    let domain = ctx.domain().to_string();
-    let goal = ctx.goal();
-    let state = ctx.initial_observation();
-    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
-    let task_vars = [
-        ("api", api.as_str()),
-        ("example", example.as_str()),
-        ("goal", goal.as_str()),
-        ("state", state.as_str()),
-        ("domain", domain.as_str()),
-        ("uncertainty", uncertain.as_str()),
-    ];
+    let api = ctx.prompt_text(&format!("adaplanner/api_{suffix}"))?;
+    let example = ctx.prompt_text(&format!("adaplanner/example_{suffix}"))?;
+    let task_vars = [("api", api.as_str()), ("example", example.as_str())];
 
     // The first solution, then the original's syntax check of it.
     ctx.begin_attempt()?;
-    let prompt = render_prompt(ctx, "adaplanner/solution", &task_vars)?;
+    let prompt = ctx.prompt("adaplanner/solution", &task_vars)?;
     let answer = ctx.llm(Phase::Code, prompt, None).await?;
     let mut code = extract_code(&answer);
     if let Some(c) = &code {
-        let prompt = render_prompt(ctx, "adaplanner/check", &[("code", c)])?;
+        let prompt = ctx.prompt("adaplanner/check", &[("code", c)])?;
         let verdict = ctx.llm(Phase::Code, prompt, None).await?;
         if let Some(revised) = revised_by_check(&verdict) {
             ctx.note(
@@ -212,17 +193,14 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
         // Not in the shipped fix prompt (the original does not show the code); there for
         // edited prompts that want it.
         vars.push(("code", previous.as_deref().unwrap_or("")));
-        let prompt = render_prompt(ctx, "adaplanner/fix", &vars)?;
+        let prompt = ctx.prompt("adaplanner/fix", &vars)?;
         let answer = ctx.llm(Phase::Code, prompt, None).await?;
         code = extract_code(&answer);
         start_num = None;
         match (&previous, &code) {
             (Some(p), Some(r)) => {
-                let prompt = render_prompt(
-                    ctx,
-                    "adaplanner/start_from",
-                    &[("previous", p), ("revised", r)],
-                )?;
+                let prompt =
+                    ctx.prompt("adaplanner/start_from", &[("previous", p), ("revised", r)])?;
                 start_num = first_digit(&ctx.llm(Phase::Code, prompt, None).await?);
             }
             (_, None) => ctx.note(

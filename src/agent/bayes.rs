@@ -13,7 +13,7 @@ const AGREE_CAP: usize = 256;
 pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     let task = ctx.task();
     let space = hypotheses::space(ctx.env().instance());
-    let mut belief = Belief::uniform(task, space, &ctx.initial_observation());
+    let mut belief = Belief::uniform(task, space, &ctx.brief().observation);
     ctx.begin_attempt()?;
     ctx.note(
         Phase::Probe,

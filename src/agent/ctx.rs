@@ -3,13 +3,13 @@
 //! live in this one place.
 
 use super::control::{Control, Position, Update};
-use super::observer::Observer;
+use super::replay::Replay;
+use crate::bayes::Observer;
 use crate::env::parse::{self, Meta};
 use crate::env::{Env, Outcome, TaskId};
 use crate::llm::{CallScope, Llm, LlmError, Request, Response};
 use crate::prompt::{Prompt, PromptSet};
 use crate::trace::{Event, NoteKind, Phase, SuccessPhase, TraceWriter};
-use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc::UnboundedSender;
@@ -63,6 +63,9 @@ pub enum Stop {
     Model(LlmError),
     /// The trace could not be written (nothing would be recorded: stop rather than lose it).
     Trace(String),
+    /// A prompt could not be rendered (an edited or overridden template); the episode stops
+    /// before asking the model anything.
+    Prompt(String),
     /// A recorded prefix did not replay as recorded.
     Replay(String),
 }
@@ -105,6 +108,18 @@ pub struct Generation {
     pub structured: bool,
 }
 
+/// What every prompt says about the task, the same words for every agent: the domain
+/// description, the goal, the initial observation, the family's action grammar (for schemas),
+/// and the shared uncertainty text when this agent gets it (empty otherwise).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Brief {
+    pub domain: String,
+    pub goal: String,
+    pub observation: String,
+    pub action_pattern: String,
+    pub uncertainty: String,
+}
+
 /// Counters the runner reads for the summary.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Tally {
@@ -124,6 +139,7 @@ pub struct Ctx {
     /// The episode's identity, attached with the call's index to every live model request.
     episode: Option<String>,
     prompts: PromptSet,
+    brief: Brief,
     limits: Limits,
     generation: Generation,
     tally: Tally,
@@ -135,7 +151,7 @@ pub struct Ctx {
     updates: Option<UnboundedSender<Update>>,
     observer: Option<Box<dyn Observer>>,
     /// Recorded events still to be replayed before going live.
-    replay: VecDeque<Event>,
+    replay: Replay,
     human: Option<tokio::sync::mpsc::Receiver<String>>,
 }
 
@@ -157,6 +173,7 @@ pub struct CtxParts {
     /// content alone).
     pub episode: Option<String>,
     pub prompts: PromptSet,
+    pub brief: Brief,
     pub limits: Limits,
     pub generation: Generation,
     pub trace: Option<TraceWriter>,
@@ -175,6 +192,7 @@ impl Ctx {
             llm: parts.llm,
             episode: parts.episode,
             prompts: parts.prompts,
+            brief: parts.brief,
             limits: parts.limits,
             generation: parts.generation,
             tally: Tally::default(),
@@ -185,7 +203,7 @@ impl Ctx {
             control: parts.control,
             updates: parts.updates,
             observer: parts.observer,
-            replay: parts.replay.into(),
+            replay: Replay::new(parts.replay),
             human: parts.human,
         }
     }
@@ -195,21 +213,44 @@ impl Ctx {
     pub fn task(&self) -> TaskId {
         self.env.task()
     }
-    /// The domain description.
-    pub fn domain(&self) -> &'static str {
-        self.env.domain()
-    }
-    pub fn goal(&self) -> String {
-        self.env.goal()
-    }
-    pub fn initial_observation(&self) -> String {
-        self.env.initial_observation()
+    /// What every prompt says about the task.
+    pub fn brief(&self) -> &Brief {
+        &self.brief
     }
     pub fn action_forms(&self) -> &'static [&'static str] {
         self.env.action_forms()
     }
     pub fn prompts(&self) -> &PromptSet {
         &self.prompts
+    }
+
+    /// Renders a prompt with `vars`, the brief filling `{domain}`, `{goal}`, `{observation}`
+    /// (also `{state}`) and `{uncertainty}`. A prompt that cannot be rendered is recorded and
+    /// stops the episode: it is the user's template to fix, not the model's failure.
+    pub fn prompt(&mut self, name: &str, vars: &[(&str, &str)]) -> Result<Prompt, Stop> {
+        let b = &self.brief;
+        let mut all: Vec<(&str, &str)> = vars.to_vec();
+        all.extend([
+            ("domain", b.domain.as_str()),
+            ("goal", b.goal.as_str()),
+            ("observation", b.observation.as_str()),
+            ("state", b.observation.as_str()),
+            ("uncertainty", b.uncertainty.as_str()),
+        ]);
+        let rendered = self.prompts.render(name, &all);
+        rendered.or_else(|e| self.prompt_failed(e))
+    }
+
+    /// The text of a prompt file that is shown as it is (examples, demonstrations, APIs).
+    pub fn prompt_text(&mut self, name: &str) -> Result<String, Stop> {
+        let text = self.prompts.text(name).map(str::to_string);
+        text.or_else(|e| self.prompt_failed(e))
+    }
+
+    fn prompt_failed<T>(&mut self, e: crate::prompt::PromptError) -> Result<T, Stop> {
+        let text = e.to_string();
+        self.note(self.phase, NoteKind::PromptError, text.clone())?;
+        Err(Stop::Prompt(text))
     }
     pub fn limits(&self) -> &Limits {
         &self.limits
@@ -263,12 +304,8 @@ impl Ctx {
         kind: NoteKind,
         text: impl Into<String>,
     ) -> Result<(), Stop> {
-        // Notes in a replayed prefix are re-derived by the agent; drop the recorded copy.
-        if matches!(self.replay.front(), Some(Event::Note { .. })) {
-            self.replay.pop_front();
-        }
         let attempt = self.tally.attempts;
-        self.record(Event::Note {
+        self.derived(Event::Note {
             phase,
             attempt,
             kind,
@@ -276,13 +313,18 @@ impl Ctx {
         })
     }
 
+    /// Records an event the agent derived again in a replayed prefix, in place of its
+    /// recorded copy.
+    fn derived(&mut self, event: Event) -> Result<(), Stop> {
+        self.replay.rederived(&event);
+        self.record(event)
+    }
+
     // ----- budgets and gates -----
 
     fn check_wall_clock(&self) -> Result<(), Stop> {
         match self.limits.wall_clock {
-            Some(w) if self.started.elapsed() >= w && self.replay.is_empty() => {
-                Err(Stop::WallClock)
-            }
+            Some(w) if self.started.elapsed() >= w && self.replay.is_done() => Err(Stop::WallClock),
             _ => Ok(()),
         }
     }
@@ -290,7 +332,7 @@ impl Ctx {
     async fn gate(&mut self, phase: Phase) -> Result<(), Stop> {
         self.phase = phase;
         self.check_wall_clock()?;
-        if !self.replay.is_empty() {
+        if !self.replay.is_done() {
             return Ok(()); // a replayed prefix runs straight through
         }
         if let Some(c) = &self.control {
@@ -317,26 +359,20 @@ impl Ctx {
             return Err(Stop::StepBudget);
         }
         self.tally.attempts += 1;
-        if matches!(self.replay.front(), Some(Event::Attempt { .. })) {
-            self.replay.pop_front();
-        }
         let n = self.tally.attempts;
-        self.record(Event::Attempt { n })?;
+        self.derived(Event::Attempt { n })?;
         Ok(n)
     }
 
     /// Resets the environment to the instance's initial state (LLM3's rule; the observer keeps
     /// what it knows).
     pub fn reset_env(&mut self) -> Result<(), Stop> {
-        if matches!(self.replay.front(), Some(Event::Reset { .. })) {
-            self.replay.pop_front();
-        }
         self.env.reset();
         if let Some(o) = self.observer.as_mut() {
             o.on_reset();
         }
         let attempt = self.tally.attempts;
-        self.record(Event::Reset { attempt })
+        self.derived(Event::Reset { attempt })
     }
 
     // ----- model calls -----
@@ -392,34 +428,8 @@ impl Ctx {
             scope: None,
         };
         let attempt = self.tally.attempts;
-        let result = match self.replay.pop_front() {
-            Some(Event::Llm {
-                request: recorded,
-                response,
-                error,
-                ..
-            }) => {
-                if recorded != request {
-                    return Err(Stop::Replay(format!(
-                        "model call {} differs from the recording",
-                        self.tally.llm_calls + 1
-                    )));
-                }
-                match (response, error) {
-                    (Some(r), _) => Ok(r),
-                    (None, e) => {
-                        Err(LlmError::Config(e.unwrap_or_else(|| {
-                            "recorded call has no response".to_string()
-                        })))
-                    }
-                }
-            }
-            Some(other) => {
-                return Err(Stop::Replay(format!(
-                    "expected {} in the recording, the agent made a model call",
-                    describe(&other)
-                )));
-            }
+        let result = match self.replay.model_call(&request, self.tally.llm_calls + 1) {
+            Some(recorded) => recorded.map_err(Stop::Replay)?,
             None => {
                 // The call's identity goes to the model wrappers (the cache keys by it); the
                 // recorded request stays without it.
@@ -552,10 +562,7 @@ impl Ctx {
                 Meta::Think => parse::THINK_ANSWER.to_string(),
                 Meta::End => String::new(),
             };
-            if matches!(self.replay.front(), Some(Event::Meta { .. })) {
-                self.replay.pop_front();
-            }
-            self.record(Event::Meta {
+            self.derived(Event::Meta {
                 phase,
                 attempt,
                 action: action.clone(),
@@ -573,21 +580,9 @@ impl Ctx {
         }
         self.gate(phase).await?;
         let outcome: Outcome = self.env.step(&action);
-        match self.replay.pop_front() {
-            None => {}
-            Some(Event::Action {
-                action: a,
-                observation: o,
-                ..
-            }) if a == action && o == outcome.observation => {}
-            Some(other) => {
-                return Err(Stop::Replay(format!(
-                    "expected {}, the agent sent '{action}' and got '{}'",
-                    describe(&other),
-                    outcome.observation
-                )));
-            }
-        }
+        self.replay
+            .action(&action, &outcome.observation)
+            .map_err(Stop::Replay)?;
         self.tally.steps += 1;
         let step = self.tally.steps;
         self.record(Event::Action {
@@ -602,10 +597,7 @@ impl Ctx {
         if let Some(o) = self.observer.as_mut()
             && let Some(b) = o.observe(&action, &outcome)
         {
-            if matches!(self.replay.front(), Some(Event::Belief { .. })) {
-                self.replay.pop_front();
-            }
-            self.record(Event::Belief {
+            self.derived(Event::Belief {
                 step,
                 hypotheses: b.hypotheses,
                 entropy_bits: b.entropy_bits,
@@ -655,9 +647,8 @@ impl Ctx {
     pub async fn human_line(&mut self) -> Result<Option<String>, Stop> {
         self.gate(Phase::Manual).await?;
         // Replayed human actions come from the recording.
-        if let Some(Event::Action { action, .. } | Event::Meta { action, .. }) = self.replay.front()
-        {
-            return Ok(Some(action.clone()));
+        if let Some(line) = self.replay.typed_line() {
+            return Ok(Some(line));
         }
         let Some(rx) = self.human.as_mut() else {
             return Ok(None);
@@ -679,24 +670,10 @@ impl Ctx {
 
     /// Whether the recorded prefix has been fully replayed (the episode is live).
     pub fn is_live(&self) -> bool {
-        self.replay.is_empty()
+        self.replay.is_done()
     }
 
     pub(crate) fn finish(self) -> Finished {
         (self.events, self.trace, self.tally, self.observer)
-    }
-}
-
-fn describe(e: &Event) -> String {
-    match e {
-        Event::Llm { template, .. } => format!("a model call ({template})"),
-        Event::Action { action, .. } => format!("the action '{action}'"),
-        Event::Meta { action, .. } => format!("the meta-action '{action}'"),
-        Event::Attempt { n } => format!("the start of attempt {n}"),
-        Event::Reset { .. } => "an environment reset".to_string(),
-        Event::Note { kind, .. } => format!("a note ({kind:?})"),
-        Event::Belief { .. } => "an observer update".to_string(),
-        Event::Header(_) => "the header".to_string(),
-        Event::Summary(_) => "the summary".to_string(),
     }
 }

@@ -6,8 +6,6 @@ use super::AgentConfig;
 use super::ctx::{Ctx, Exchange, OnFailure, Stop};
 use super::history::{family_suffix, render};
 use super::plan::{parse_seek, parse_task, seek_schema, task_schema};
-use crate::env::grammar::action_pattern;
-use crate::prompt::{Prompt, PromptError};
 use crate::trace::{NoteKind, Phase};
 
 /// Which planning prompt the loop uses.
@@ -27,45 +25,12 @@ impl PlanPrompt {
     }
 }
 
-/// A prompt that does not render is a configuration error the user must see.
-fn prompt_error(e: PromptError) -> Stop {
-    Stop::Model(crate::llm::LlmError::Config(e.to_string()))
-}
-
-/// The shared uncertainty text when `on` (InfoSeeker always, as its later seeking prompt
-/// says it; a baseline under `--uncertain-prompt`), else empty. No agent gets other words
-/// about uncertainty.
-pub(crate) fn uncertainty(ctx: &Ctx, on: bool) -> Result<String, Stop> {
-    if on {
-        Ok(ctx
-            .prompts()
-            .text("common/uncertainty")
-            .map_err(prompt_error)?
-            .trim()
-            .to_string()
-            + "\n")
-    } else {
-        Ok(String::new())
-    }
-}
-
-pub(crate) fn render_prompt(ctx: &Ctx, name: &str, vars: &[(&str, &str)]) -> Result<Prompt, Stop> {
-    ctx.prompts().render(name, vars).map_err(prompt_error)
-}
-
 pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
     run_planner(ctx, cfg, PlanPrompt::InfoSeeker).await
 }
 
-/// Algorithm 1. `H` is `history`; the step count K lives in the Ctx.
+/// Algorithm 1. `H` is `history`; the step count K and the budgets live in the Ctx.
 pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) -> Result<(), Stop> {
-    let domain = ctx.domain().to_string();
-    let goal = ctx.goal();
-    let observation = ctx.initial_observation();
-    let pattern = action_pattern(ctx.task());
-    // InfoSeeker's later seeking prompt always carries the shared uncertainty text; vanilla and
-    // ICL carry it under `--uncertain-prompt`.
-    let uncertain = uncertainty(ctx, which == PlanPrompt::InfoSeeker || cfg.uncertain_prompt)?;
     let mut history: Vec<Exchange> = Vec::new();
     let mut kept_insights: Vec<String> = Vec::new();
     loop {
@@ -73,66 +38,14 @@ pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) ->
 
         // A_s = f(p_s, l, H); execute; H ← H ∪ {(a, e(a))}; K ← K + |A_s|
         if !cfg.no_seek {
-            let prompt = if attempt == 1 && history.is_empty() {
-                render_prompt(
-                    ctx,
-                    "infoseeker/seek_first",
-                    &[
-                        ("domain", &domain),
-                        ("goal", &goal),
-                        ("observation", &observation),
-                    ],
-                )?
-            } else {
-                let h = render(&history);
-                render_prompt(
-                    ctx,
-                    "infoseeker/seek_again",
-                    &[
-                        ("domain", &domain),
-                        ("goal", &goal),
-                        ("history", &h),
-                        ("observation", &observation),
-                        ("uncertainty", &uncertain),
-                    ],
-                )?
-            };
-            let text = ctx
-                .llm(Phase::Seek, prompt, Some(seek_schema(&pattern)))
-                .await?;
-            match parse_seek(&text) {
-                Ok(plan) => {
-                    ctx.note(Phase::Seek, NoteKind::Reasoning, plan.reasoning.clone())?;
-                    for step in &plan.steps {
-                        ctx.note(Phase::Seek, NoteKind::StepGoal, step.goal.clone())?;
-                        let done = ctx
-                            .execute(Phase::Seek, &step.actions, OnFailure::Continue)
-                            .await?;
-                        history.extend(done.exchanges);
-                        if done.ended {
-                            break;
-                        }
-                    }
-                }
-                Err(e) => ctx.note(Phase::Seek, NoteKind::ParseError, format!("{e}\n{text}"))?,
-            }
+            let first = attempt == 1 && history.is_empty();
+            history.extend(seek(ctx, first, &history).await?);
         }
 
         // I = f(p_e, l, H)
         let mut insights = String::new();
         if !cfg.no_extract && !history.is_empty() {
-            let h = render(&history);
-            let prompt = render_prompt(
-                ctx,
-                "infoseeker/extract",
-                &[("domain", &domain), ("goal", &goal), ("history", &h)],
-            )?;
-            insights = ctx
-                .llm(Phase::Extract, prompt, None)
-                .await?
-                .trim()
-                .to_string();
-            ctx.note(Phase::Extract, NoteKind::Insights, insights.clone())?;
+            insights = extract(ctx, &history).await?;
         }
         if cfg.keep_insights && !insights.is_empty() {
             kept_insights.push(insights.clone());
@@ -140,64 +53,7 @@ pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) ->
         }
 
         // A_t = f(p_t, l, H, I)
-        let h = render(&history);
-        let prompt = match which {
-            PlanPrompt::InfoSeeker => {
-                let info = if insights.is_empty() {
-                    "No information has been extracted yet."
-                } else {
-                    &insights
-                };
-                render_prompt(
-                    ctx,
-                    "infoseeker/plan",
-                    &[
-                        ("domain", &domain),
-                        ("goal", &goal),
-                        ("history", &h),
-                        ("insights", info),
-                        ("observation", &observation),
-                    ],
-                )?
-            }
-            PlanPrompt::Vanilla => render_prompt(
-                ctx,
-                "vanilla/plan",
-                &[
-                    ("domain", &domain),
-                    ("goal", &goal),
-                    ("state", &observation),
-                    ("history", &h),
-                    ("uncertainty", &uncertain),
-                ],
-            )?,
-            PlanPrompt::Icl => {
-                let demos = ctx
-                    .prompts()
-                    .text(&format!("icl/demos_{}", family_suffix(ctx.task())))
-                    .map_err(prompt_error)?
-                    .to_string();
-                render_prompt(
-                    ctx,
-                    "icl/plan",
-                    &[
-                        ("domain", &domain),
-                        ("goal", &goal),
-                        ("state", &observation),
-                        ("history", &h),
-                        ("demonstrations", &demos),
-                        ("uncertainty", &uncertain),
-                    ],
-                )?
-            }
-        };
-        let text = ctx
-            .llm(
-                Phase::Plan,
-                prompt,
-                Some(task_schema(which.key(), &pattern)),
-            )
-            .await?;
+        let text = plan(ctx, which, &history, &insights).await?;
 
         // H ← {}
         history.clear();
@@ -214,8 +70,79 @@ pub async fn run_planner(ctx: &mut Ctx, cfg: &AgentConfig, which: PlanPrompt) ->
             }
             Err(e) => ctx.note(Phase::Plan, NoteKind::ParseError, format!("{e}\n{text}"))?,
         }
+
+        // K ≥ K_max
         if ctx.steps_left() == 0 {
             return Err(Stop::StepBudget);
         }
     }
+}
+
+/// The information-seeking plan, asked for and executed through failures (they are
+/// informative); returns what its actions got.
+async fn seek(ctx: &mut Ctx, first: bool, history: &[Exchange]) -> Result<Vec<Exchange>, Stop> {
+    let prompt = if first {
+        ctx.prompt("infoseeker/seek_first", &[])?
+    } else {
+        ctx.prompt("infoseeker/seek_again", &[("history", &render(history))])?
+    };
+    let schema = seek_schema(&ctx.brief().action_pattern);
+    let text = ctx.llm(Phase::Seek, prompt, Some(schema)).await?;
+    let mut seen = Vec::new();
+    match parse_seek(&text) {
+        Ok(plan) => {
+            ctx.note(Phase::Seek, NoteKind::Reasoning, plan.reasoning.clone())?;
+            for step in &plan.steps {
+                ctx.note(Phase::Seek, NoteKind::StepGoal, step.goal.clone())?;
+                let done = ctx
+                    .execute(Phase::Seek, &step.actions, OnFailure::Continue)
+                    .await?;
+                seen.extend(done.exchanges);
+                if done.ended {
+                    break;
+                }
+            }
+        }
+        Err(e) => ctx.note(Phase::Seek, NoteKind::ParseError, format!("{e}\n{text}"))?,
+    }
+    Ok(seen)
+}
+
+/// The insights the model draws from the history (plain text).
+async fn extract(ctx: &mut Ctx, history: &[Exchange]) -> Result<String, Stop> {
+    let prompt = ctx.prompt("infoseeker/extract", &[("history", &render(history))])?;
+    let insights = ctx
+        .llm(Phase::Extract, prompt, None)
+        .await?
+        .trim()
+        .to_string();
+    ctx.note(Phase::Extract, NoteKind::Insights, insights.clone())?;
+    Ok(insights)
+}
+
+/// The task plan's model answer, from the planning prompt `which` uses.
+async fn plan(
+    ctx: &mut Ctx,
+    which: PlanPrompt,
+    history: &[Exchange],
+    insights: &str,
+) -> Result<String, Stop> {
+    let h = render(history);
+    let prompt = match which {
+        PlanPrompt::InfoSeeker => {
+            let info = if insights.is_empty() {
+                "No information has been extracted yet."
+            } else {
+                insights
+            };
+            ctx.prompt("infoseeker/plan", &[("history", &h), ("insights", info)])?
+        }
+        PlanPrompt::Vanilla => ctx.prompt("vanilla/plan", &[("history", &h)])?,
+        PlanPrompt::Icl => {
+            let demos = ctx.prompt_text(&format!("icl/demos_{}", family_suffix(ctx.task())))?;
+            ctx.prompt("icl/plan", &[("history", &h), ("demonstrations", &demos)])?
+        }
+    };
+    let schema = task_schema(which.key(), &ctx.brief().action_pattern);
+    ctx.llm(Phase::Plan, prompt, Some(schema)).await
 }

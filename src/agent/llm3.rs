@@ -2,11 +2,8 @@
 //! with their motion feedback. The environment is reset before every attempt after the first
 //! (LLM3 resets its simulator every round); a rollout stops at its first failure.
 
-use super::AgentConfig;
 use super::ctx::{Ctx, OnFailure, Stop};
-use super::infoseeker::{render_prompt, uncertainty};
 use super::plan::{parse_task, task_schema};
-use crate::env::grammar::action_pattern;
 use crate::trace::{NoteKind, Phase};
 use std::collections::VecDeque;
 
@@ -34,16 +31,11 @@ fn render_traces(traces: &VecDeque<String>) -> String {
         .join("\n")
 }
 
-pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig, variant: Variant) -> Result<(), Stop> {
+pub async fn run(ctx: &mut Ctx, variant: Variant) -> Result<(), Stop> {
     let template = match variant {
         Variant::Backtrack => "llm3/backtrack",
         Variant::Scratch => "llm3/scratch",
     };
-    let domain = ctx.domain().to_string();
-    let goal = ctx.goal();
-    let state = ctx.initial_observation();
-    let pattern = action_pattern(ctx.task());
-    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
     let mut traces: VecDeque<String> = VecDeque::new();
     loop {
         let attempt = ctx.begin_attempt()?;
@@ -51,24 +43,9 @@ pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig, variant: Variant) -> Result<(
             ctx.reset_env()?;
         }
         let t = render_traces(&traces);
-        let prompt = render_prompt(
-            ctx,
-            template,
-            &[
-                ("domain", &domain),
-                ("goal", &goal),
-                ("state", &state),
-                ("traces", &t),
-                ("uncertainty", &uncertain),
-            ],
-        )?;
-        let text = ctx
-            .llm(
-                Phase::Plan,
-                prompt,
-                Some(task_schema("Full Plan", &pattern)),
-            )
-            .await?;
+        let prompt = ctx.prompt(template, &[("traces", &t)])?;
+        let schema = task_schema("Full Plan", &ctx.brief().action_pattern);
+        let text = ctx.llm(Phase::Plan, prompt, Some(schema)).await?;
         let trace = match parse_task(&text, "Full Plan") {
             Ok(plan) => {
                 ctx.note(Phase::Plan, NoteKind::Reasoning, plan.reasoning.clone())?;

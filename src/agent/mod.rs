@@ -3,7 +3,6 @@
 
 pub mod control;
 pub mod ctx;
-pub mod observer;
 pub mod plan;
 pub mod runner;
 pub mod sandbox;
@@ -17,10 +16,11 @@ mod human;
 mod infoseeker;
 mod llm3;
 mod react;
+mod replay;
 mod scripted;
 
 pub use control::{Control, Granularity, Update};
-pub use ctx::{Ctx, Exchange, Executed, Limits, OnFailure, Stop};
+pub use ctx::{Brief, Ctx, Exchange, Executed, Limits, OnFailure, Stop};
 pub use runner::{EpisodeResult, EpisodeSpec, run_episode};
 
 use serde::{Deserialize, Serialize};
@@ -126,9 +126,7 @@ impl fmt::Display for AgentKind {
 }
 
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-#[error(
-    "unknown agent '{0}'; the agents are: infoseeker, react, adaplanner, llm3-backtrack, llm3-scratch, vanilla, icl, bayes, human, scripted"
-)]
+#[error("unknown agent '{0}'; the agents are: {all}", all = AgentKind::ALL.map(AgentKind::as_str).join(", "))]
 pub struct UnknownAgent(pub String);
 
 impl FromStr for AgentKind {
@@ -207,10 +205,10 @@ pub(crate) async fn run_agent(
             };
             infoseeker::run_planner(ctx, &icl, infoseeker::PlanPrompt::Icl).await
         }
-        AgentKind::React => react::run(ctx, cfg).await,
-        AgentKind::Adaplanner => adaplanner::run(ctx, cfg).await,
-        AgentKind::Llm3Backtrack => llm3::run(ctx, cfg, llm3::Variant::Backtrack).await,
-        AgentKind::Llm3Scratch => llm3::run(ctx, cfg, llm3::Variant::Scratch).await,
+        AgentKind::React => react::run(ctx).await,
+        AgentKind::Adaplanner => adaplanner::run(ctx).await,
+        AgentKind::Llm3Backtrack => llm3::run(ctx, llm3::Variant::Backtrack).await,
+        AgentKind::Llm3Scratch => llm3::run(ctx, llm3::Variant::Scratch).await,
         AgentKind::Bayes => bayes::run(ctx).await,
         AgentKind::Human => human::run(ctx).await,
         AgentKind::Scripted => scripted::run(ctx, cfg).await,

@@ -3,10 +3,8 @@
 //! attempt; at most 2·K_max model calls (set by the runner). Each answer is cut at its first
 //! line break, as ReAct's own code asks the model to stop.
 
-use super::AgentConfig;
 use super::ctx::{Ctx, Stop};
 use super::history::family_suffix;
-use super::infoseeker::{render_prompt, uncertainty};
 use crate::env::parse::{self, Meta};
 use crate::trace::{NoteKind, Phase};
 
@@ -19,31 +17,14 @@ pub fn action_of(text: &str) -> String {
         .to_string()
 }
 
-pub async fn run(ctx: &mut Ctx, cfg: &AgentConfig) -> Result<(), Stop> {
+pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     ctx.begin_attempt()?;
-    let examples_name = format!("react/example_{}", family_suffix(ctx.task()));
-    let examples = ctx
-        .prompts()
-        .text(&examples_name)
-        .map(str::to_string)
-        .map_err(|e| Stop::Model(crate::llm::LlmError::Config(e.to_string())))?;
-    let domain = ctx.domain().to_string();
-    let goal = ctx.goal();
-    let observation = ctx.initial_observation();
-    let uncertain = uncertainty(ctx, cfg.uncertain_prompt)?;
+    let examples = ctx.prompt_text(&format!("react/example_{}", family_suffix(ctx.task())))?;
     let mut transcript = String::new();
     loop {
-        let prompt = render_prompt(
-            ctx,
+        let prompt = ctx.prompt(
             "react/prompt",
-            &[
-                ("examples", &examples),
-                ("domain", &domain),
-                ("goal", &goal),
-                ("observation", &observation),
-                ("transcript", &transcript),
-                ("uncertainty", &uncertain),
-            ],
+            &[("examples", &examples), ("transcript", &transcript)],
         )?;
         let text = ctx.llm_line(Phase::React, prompt).await?;
         let action = action_of(&text);

@@ -2,9 +2,9 @@
 //! agent, turns how it stopped into the summary.
 
 use super::control::{Control, Update};
-use super::ctx::{Ctx, CtxParts, Generation, Limits, Stop};
-use super::observer::Observer;
+use super::ctx::{Brief, Ctx, CtxParts, Generation, Limits, Stop};
 use super::{AgentConfig, AgentKind, run_agent};
+use crate::bayes::Observer;
 use crate::env::{Env, EnvError, SUITE, TaskId};
 use crate::llm::Llm;
 use crate::prompt::PromptSet;
@@ -70,6 +70,8 @@ pub enum RunError {
     TraceWrite(String),
     #[error("replay failed: {0}")]
     Replay(String),
+    #[error("{0}")]
+    Prompt(String),
 }
 
 /// The outcome of one episode.
@@ -136,6 +138,34 @@ pub fn now_rfc3339() -> String {
     )
 }
 
+/// What every prompt of this episode says about the task. The shared uncertainty text goes
+/// to InfoSeeker always (its later seeking prompt carries it) and to a baseline under
+/// `--uncertain-prompt`; no agent gets other words about uncertainty.
+fn brief(
+    env: &Env,
+    agent: AgentKind,
+    config: &AgentConfig,
+    prompts: &PromptSet,
+) -> Result<Brief, RunError> {
+    let uncertain =
+        agent == AgentKind::Infoseeker || (agent.is_baseline() && config.uncertain_prompt);
+    let uncertainty = if uncertain {
+        let text = prompts
+            .text("common/uncertainty")
+            .map_err(|e| RunError::Prompt(e.to_string()))?;
+        format!("{}\n", text.trim())
+    } else {
+        String::new()
+    };
+    Ok(Brief {
+        domain: env.domain().to_string(),
+        goal: env.goal(),
+        observation: env.initial_observation(),
+        action_pattern: crate::env::grammar::action_pattern(env.task()),
+        uncertainty,
+    })
+}
+
 /// Runs one episode to its verdict.
 pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
     let env = Env::open(spec.task, spec.instance)?;
@@ -187,12 +217,14 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
     if spec.agent == AgentKind::React && limits.max_llm_calls.is_none() {
         limits.max_llm_calls = Some(2 * limits.max_steps);
     }
+    let brief = brief(&env, spec.agent, &spec.config, &spec.prompts)?;
     let updates = spec.updates.clone();
     let mut ctx = Ctx::new(CtxParts {
         env,
         llm: spec.llm.clone(),
         episode: Some(episode),
         prompts: spec.prompts,
+        brief,
         limits,
         generation: spec.generation,
         trace,
@@ -215,6 +247,7 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         Err(Stop::WallClock) => StopReason::WallClock,
         Err(Stop::Cancelled) => StopReason::Cancelled,
         Err(Stop::Model(_)) => StopReason::ModelError,
+        Err(Stop::Prompt(_)) => StopReason::PromptError,
         Err(Stop::Trace(e)) => return Err(RunError::TraceWrite(e)),
         Err(Stop::Replay(e)) => return Err(RunError::Replay(e)),
     };

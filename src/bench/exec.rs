@@ -1,7 +1,7 @@
 //! The standard way to run a batch episode: the runner of `infoseeker run`, with the models
 //! built once per spec and shared by every episode (so a backend's rate limiter is shared).
 
-use super::plan::EpisodeKey;
+use super::matrix::EpisodeKey;
 use super::pool::Executor;
 use crate::agent::ctx::Generation;
 use crate::agent::{EpisodeSpec, Limits, run_episode};
@@ -48,7 +48,7 @@ pub fn episode_spec(
         spec.llm = setup.models.get(&key.model).cloned();
     }
     if setup.observer {
-        spec.observer = crate::agent::observer::for_task(key.task, key.instance);
+        spec.observer = crate::bayes::observer::for_task(key.task, key.instance);
     }
     spec
 }

@@ -2,7 +2,7 @@
 //! each verdict to the store's writer, shows progress, and stops on Ctrl-C (once: start no
 //! more; twice: abandon the running ones, which are not stored and run again on a rerun).
 
-use super::plan::EpisodeKey;
+use super::matrix::EpisodeKey;
 use super::record;
 use crate::agent::EpisodeResult;
 use crate::agent::runner::RunError;

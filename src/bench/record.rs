@@ -1,7 +1,7 @@
 //! From an episode's key and result to its store row: the status it is stored under and the
 //! step and attempt at which the goal was reached (for the success curves).
 
-use super::plan::EpisodeKey;
+use super::matrix::EpisodeKey;
 use crate::agent::EpisodeResult;
 use crate::agent::runner::{RunError, now_rfc3339};
 use crate::store::results::{ERROR, EpisodeRecord, FINISHED, MODEL_ERROR};
@@ -66,6 +66,8 @@ pub fn from_result(key: &EpisodeKey, run_id: i64, result: &EpisodeResult) -> Opt
     let status = match s.stop {
         StopReason::Cancelled => return None,
         StopReason::ModelError => MODEL_ERROR,
+        // The template is the user's to fix; a rerun with the fixed prompt runs it again.
+        StopReason::PromptError => ERROR,
         _ => FINISHED,
     };
     let to_i = |v: u64| i64::try_from(v).unwrap_or(i64::MAX);

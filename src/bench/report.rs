@@ -4,7 +4,7 @@
 //! success-versus-steps and -attempts curves.
 
 use super::chart::{Series, line_chart};
-use super::plan::prompts_hash;
+use super::matrix::prompts_hash;
 use super::wilson::{Z95, wilson};
 use crate::env::TaskId;
 use crate::store::migrate::{StoreError, open_read_only};

@@ -43,7 +43,7 @@ fn median(mut xs: Vec<f64>) -> f64 {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let path = local::ensure_model(args.model.as_deref(), &mut |m| eprintln!("{m}"))?;
+    let path = local::ensure_model(args.model.as_deref(), &mut |m: &str| eprintln!("{m}"))?;
     let opts = LoadOptions {
         threads: args.threads,
         ..LoadOptions::default()

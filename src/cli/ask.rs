@@ -1,8 +1,8 @@
 //! `infoseeker ask --model M [--schema FILE] [--json] TEXT`: one model request, the quickest
 //! way to check that a backend answers.
 
-use super::model_args::ModelOptions;
 use crate::llm::Request;
+use crate::llm::options::ModelOptions;
 use anyhow::Context;
 use clap::Args;
 use std::io::Write;
@@ -51,7 +51,9 @@ pub fn run(args: AskArgs) -> anyhow::Result<ExitCode> {
         let printer = tokio::spawn(async move {
             let mut out = std::io::stdout();
             while let Some(delta) = rx.recv().await {
-                let _ = out.write_all(delta.as_bytes());
+                // Each piece is made inert on its own: a sequence split across pieces loses its
+                // control characters either way.
+                let _ = out.write_all(crate::text::sanitize(&delta).as_bytes());
                 let _ = out.flush();
             }
         });
@@ -76,7 +78,7 @@ pub fn run(args: AskArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!();
         for w in &response.warnings {
-            eprintln!("warning: {w}");
+            eprintln!("warning: {}", crate::text::sanitize(w));
         }
     }
     Ok(ExitCode::SUCCESS)

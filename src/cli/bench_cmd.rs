@@ -1,15 +1,15 @@
 //! `infoseeker bench`: a batch run of tasks × instances × agents × models × repeats into the
 //! store, resumable, sharded, concurrent, with a progress bar and graceful Ctrl-C.
 
-use super::model_args::ModelOptions;
 use super::run_cmd::{AgentSwitches, BudgetArgs, load_prompts};
 use crate::agent::{AgentConfig, AgentKind};
 use crate::bench::exec::{EpisodeSetup, standard};
-use crate::bench::plan::{
+use crate::bench::matrix::{
     GenerationKey, Matrix, Shard, parse_instances, parse_tasks, prompts_hash,
 };
 use crate::bench::{BenchOptions, run_bench};
 use crate::env::SUITE;
+use crate::llm::options::ModelOptions;
 use crate::store::results::RunInfo;
 use anyhow::Context;
 use clap::Args;

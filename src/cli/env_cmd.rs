@@ -106,7 +106,8 @@ pub fn run(args: EnvArgs) -> anyhow::Result<ExitCode> {
             });
             writeln!(out, "{line}")?;
         } else {
-            writeln!(out, "{}", outcome.observation)?;
+            // The answer may quote the typed action: made inert before the terminal sees it.
+            writeln!(out, "{}", crate::text::sanitize(&outcome.observation))?;
         }
         if done {
             break;

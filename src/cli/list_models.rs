@@ -118,9 +118,11 @@ pub fn run(do_check: bool) -> anyhow::Result<ExitCode> {
     let rt = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     rt.block_on(async {
         for row in rows(&opts).await {
-            println!("{:<36} {}", row.spec, row.status);
+            // Model names and errors come from servers: made inert.
+            let say = |s: &str| crate::text::sanitize(s).replace('\n', " ");
+            println!("{:<36} {}", say(&row.spec), say(&row.status));
             if do_check && row.usable {
-                println!("{:<36} {}", "", check(&row.spec, &opts).await);
+                println!("{:<36} {}", "", say(&check(&row.spec, &opts).await));
             }
         }
     });

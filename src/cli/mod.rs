@@ -1,11 +1,10 @@
-//! The command line of SPEC §7: argument types and dispatch to one file per subcommand.
+//! The command line: argument types and dispatch to one file per subcommand.
 
 pub mod ask;
 pub mod bench_cmd;
 pub mod env_cmd;
 pub mod list;
 pub mod list_models;
-pub mod model_args;
 pub mod model_cmd;
 pub mod play;
 pub mod reference_cmd;
@@ -19,11 +18,15 @@ use std::process::ExitCode;
 #[command(
     name = "infoseeker",
     version,
-    about = "LLM agents that seek information before they plan: benchmark, agents, playground, evaluator"
+    about = "LLM agents that seek information before they plan: benchmark, agents, playground, evaluator",
+    args_conflicts_with_subcommands = true
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// With no subcommand, the playground's options (`infoseeker --task nav/basic`).
+    #[command(flatten)]
+    pub play: play::PlayArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -69,6 +72,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Ask(a)) => ask::run(a),
         Some(Command::Play(a)) => play::run(a),
         Some(Command::Model(a)) => model_cmd::run(a),
-        None => play::run(play::PlayArgs::default()),
+        None => play::run(cli.play),
     }
 }

@@ -35,7 +35,7 @@ pub fn run(args: ModelArgs) -> anyhow::Result<ExitCode> {
                 Some(p) => p,
                 None => fetch::cache_path()?,
             };
-            fetch::fetch(from.as_deref(), &dest, &mut |m| eprintln!("{m}"))?;
+            fetch::fetch(from.as_deref(), &dest, &mut Shown::default())?;
             println!("{}", dest.display());
             Ok(ExitCode::SUCCESS)
         }
@@ -44,6 +44,38 @@ pub fn run(args: ModelArgs) -> anyhow::Result<ExitCode> {
             let state = if p.is_file() { "present" } else { "absent" };
             println!("{} ({state})", p.display());
             Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// The fetch's messages on stderr and its bytes as a progress bar (hidden by indicatif when
+/// stderr is not a terminal).
+#[derive(Default)]
+struct Shown {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl fetch::Report for Shown {
+    fn message(&mut self, text: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(text),
+            None => eprintln!("{text}"),
+        }
+    }
+
+    fn bytes(&mut self, done: u64, total: u64) {
+        let bar = self.bar.get_or_insert_with(|| {
+            let bar = indicatif::ProgressBar::new(total);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "  {bar:40} {bytes}/{total_bytes} {bytes_per_sec}",
+            ) {
+                bar.set_style(style);
+            }
+            bar
+        });
+        bar.set_position(done);
+        if done >= total {
+            bar.finish_and_clear();
         }
     }
 }

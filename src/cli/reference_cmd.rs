@@ -1,7 +1,7 @@
 //! `infoseeker reference`: the reference agent's table of steps and bits per configuration.
 
-use crate::bayes::figures::{markdown, reference_row};
-use crate::bench::plan::{parse_instances, parse_tasks};
+use crate::bench::matrix::{parse_instances, parse_tasks};
+use crate::bench::reference::{markdown, reference_row};
 use anyhow::Context;
 use clap::Args;
 use std::process::ExitCode;

@@ -32,8 +32,10 @@ pub fn run(args: ReportArgs) -> anyhow::Result<ExitCode> {
     }
     let report = build(&load(&args.db)?);
     match args.format {
-        Format::Md => print!("{}", report.markdown()),
-        Format::Csv => print!("{}", report.csv()),
+        // Agent, model and task names come from the store's file: made inert like any outside
+        // text.
+        Format::Md => print!("{}", crate::text::sanitize(&report.markdown())),
+        Format::Csv => print!("{}", crate::text::sanitize(&report.csv())),
     }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir)?;

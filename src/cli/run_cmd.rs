@@ -6,7 +6,7 @@ use crate::agent::ctx::Generation;
 use crate::agent::{AgentConfig, AgentKind, EpisodeSpec, Limits, run_episode};
 use crate::env::TaskId;
 use crate::prompt::PromptSet;
-use crate::trace::{Event, NoteKind};
+use crate::trace::{Event, Marks, NoteKind, headline};
 use anyhow::Context;
 use clap::Args;
 use serde_json::json;
@@ -27,7 +27,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "infoseeker")]
     pub agent: String,
     #[command(flatten)]
-    pub model: super::model_args::ModelOptions,
+    pub model: crate::llm::options::ModelOptions,
     /// Write the episode's trace (JSONL) here.
     #[arg(long)]
     pub trace: Option<PathBuf>,
@@ -131,87 +131,27 @@ pub fn load_prompts(dir: Option<&PathBuf>) -> anyhow::Result<PromptSet> {
 }
 
 fn print_update(u: &Update, json: bool) {
-    match u {
-        Update::Event { event, .. } if json => {
-            if !matches!(event, Event::Summary(_))
-                && let Ok(s) = serde_json::to_string(event)
-            {
-                println!("{s}");
-            }
+    let Update::Event { event, .. } = u else {
+        return;
+    };
+    if json {
+        // JSON escapes every control character: the line stays exact.
+        if !matches!(event, Event::Summary(_))
+            && let Ok(s) = serde_json::to_string(event)
+        {
+            println!("{s}");
         }
-        Update::Event { event, .. } => match event {
-            Event::Header(h) => println!(
-                "{} instance {} · agent {} · model {} · suite {}",
-                h.task, h.instance, h.agent, h.model, h.suite
-            ),
-            Event::Attempt { n } => println!("\n── attempt {n} ──"),
-            Event::Reset { .. } => println!("(environment reset)"),
-            Event::Llm {
-                phase,
-                template,
-                response,
-                error,
-                ..
-            } => match (response, error) {
-                (Some(r), _) => println!(
-                    "[{}] model ({template}): {} tokens in, {} out, {} ms{}",
-                    phase.as_str(),
-                    r.usage.tokens_in,
-                    r.usage.tokens_out,
-                    r.latency_ms,
-                    if r.cached { ", cached" } else { "" }
-                ),
-                (None, e) => println!(
-                    "[{}] model error: {}",
-                    phase.as_str(),
-                    e.clone().unwrap_or_default()
-                ),
-            },
-            Event::Action {
-                phase,
-                step,
-                action,
-                observation,
-                ok,
-                ..
-            } => println!(
-                "[{}] {step:>3} {} {action}\n        {observation}",
-                phase.as_str(),
-                if *ok { "✓" } else { "✗" }
-            ),
-            Event::Meta {
-                action,
-                observation,
-                ..
-            } => println!("      {action} {observation}"),
-            Event::Note {
-                phase, kind, text, ..
-            } => {
-                if *kind == NoteKind::Plan {
-                    // The plan's actions follow, one line each.
-                    return;
-                }
-                let label = kind.label();
-                let first: String = text.lines().take(6).collect::<Vec<_>>().join("\n        ");
-                println!("[{}] {label}: {first}", phase.as_str());
-            }
-            Event::Belief {
-                hypotheses,
-                entropy_bits,
-                ..
-            } => {
-                let noun = if *hypotheses == 1 {
-                    "hypothesis"
-                } else {
-                    "hypotheses"
-                };
-                println!(
-                    "        (ideal observer: {hypotheses} {noun} left, {entropy_bits:.2} bits)"
-                )
-            }
-            Event::Summary(_) => {}
-        },
-        _ => {}
+        return;
+    }
+    match event {
+        // The plan's actions follow, one line each; the summary ends the transcript below.
+        Event::Note {
+            kind: NoteKind::Plan,
+            ..
+        }
+        | Event::Summary(_) => {}
+        Event::Attempt { .. } => println!("\n{}", headline(event, Marks::UNICODE)),
+        _ => println!("{}", headline(event, Marks::UNICODE)),
     }
 }
 
@@ -238,7 +178,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         if agent.needs_model() {
             spec.llm = Some(args.model.build()?);
         }
-        spec.observer = crate::agent::observer::for_task(task, args.instance);
+        spec.observer = crate::bayes::observer::for_task(task, args.instance);
         if agent == AgentKind::Human {
             let (tx, rx) = tokio::sync::mpsc::channel::<String>(16);
             std::thread::spawn(move || {

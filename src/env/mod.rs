@@ -159,9 +159,7 @@ impl<'de> Deserialize<'de> for TaskId {
 
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum EnvError {
-    #[error(
-        "unknown task '{0}'; the tasks are: arm/basic, arm/perturbed, paint/basic, paint/contaminated, paint/wronglabel, nav/basic, nav/perturbed, stack-single/basic, stack-single/perturbed, stack-multiple/basic, stack-multiple/perturbed"
-    )]
+    #[error("unknown task '{0}'; the tasks are: {all}", all = TaskId::ALL.map(TaskId::as_str).join(", "))]
     UnknownTask(String),
     #[error("instance {index} is out of range: {task} has instances 0 to {}", INSTANCES - 1)]
     InstanceOutOfRange { task: TaskId, index: usize },

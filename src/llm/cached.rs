@@ -4,8 +4,10 @@
 //! a warning on the answer, never as a failed call.
 
 use super::{Llm, LlmError, Request, Response, TokenSink};
-use crate::store::cache::{CacheMode, ResponseCache};
+use crate::store::cache::{CacheError, CacheMode, Entry, ResponseCache};
 use async_trait::async_trait;
+use serde_json::Value;
+use sha2::{Digest, Sha256};
 use std::sync::Arc;
 
 pub struct CachedLlm {
@@ -17,6 +19,114 @@ pub struct CachedLlm {
 impl CachedLlm {
     pub fn new(inner: Arc<dyn Llm>, cache: Arc<ResponseCache>, mode: CacheMode) -> Self {
         CachedLlm { inner, cache, mode }
+    }
+}
+
+/// The stored answer to `request` sent to `backend`, marked `cached`.
+fn lookup(
+    cache: &ResponseCache,
+    backend: &str,
+    request: &Request,
+) -> Result<Option<Response>, CacheError> {
+    let key = cache_key(backend, request);
+    let Some(text) = cache.get(&key, request.scope.is_none())? else {
+        return Ok(None);
+    };
+    let mut r: Response = serde_json::from_str(&text).map_err(|e| CacheError::Corrupt {
+        path: cache.path().to_path_buf(),
+        key,
+        detail: e.to_string(),
+    })?;
+    r.cached = true;
+    Ok(Some(r))
+}
+
+/// Stores the answer to `request` sent to `backend`, under the call it belongs to.
+fn store(
+    cache: &ResponseCache,
+    backend: &str,
+    request: &Request,
+    response: &Response,
+) -> Result<(), CacheError> {
+    let key = cache_key(backend, request);
+    let stored = Response {
+        cached: false,
+        ..response.clone()
+    };
+    let corrupt = |e: serde_json::Error| CacheError::Corrupt {
+        path: cache.path().to_path_buf(),
+        key: key.clone(),
+        detail: e.to_string(),
+    };
+    let request_json = serde_json::to_string(request).map_err(corrupt)?;
+    let response_json = serde_json::to_string(&stored).map_err(corrupt)?;
+    cache.put(&Entry {
+        key: &key,
+        backend,
+        call: request
+            .scope
+            .as_ref()
+            .map(|s| (s.episode.as_str(), s.index)),
+        request: &request_json,
+        response: &response_json,
+    })
+}
+
+/// The cache key: hex SHA-256 of the backend spec (which names provider, endpoint and model),
+/// the canonical JSON of the request (every message and option) and, for a call of an episode,
+/// the episode's identity and the call's index. A request without a scope has the key earlier
+/// versions gave every request.
+pub fn cache_key(backend: &str, request: &Request) -> String {
+    let value = serde_json::to_value(request).unwrap_or(Value::Null);
+    let mut h = Sha256::new();
+    h.update(backend.as_bytes());
+    h.update(b"\n");
+    h.update(canonical_json(&value).as_bytes());
+    if let Some(scope) = &request.scope {
+        // Canonical JSON holds no raw line break, so these fields cannot run into it.
+        h.update(b"\nepisode\n");
+        h.update(scope.episode.as_bytes());
+        h.update(b"\ncall\n");
+        h.update(scope.index.to_string().as_bytes());
+    }
+    hex::encode(h.finalize())
+}
+
+/// JSON with object keys sorted at every level and no whitespace, so equal values always
+/// give equal text whatever the map order.
+pub fn canonical_json(v: &Value) -> String {
+    let mut out = String::new();
+    write_canonical(v, &mut out);
+    out
+}
+
+fn write_canonical(v: &Value, out: &mut String) {
+    match v {
+        Value::Object(m) => {
+            let mut keys: Vec<&String> = m.keys().collect();
+            keys.sort();
+            out.push('{');
+            for (i, k) in keys.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                out.push_str(&Value::String((*k).clone()).to_string());
+                out.push(':');
+                write_canonical(&m[k.as_str()], out);
+            }
+            out.push('}');
+        }
+        Value::Array(a) => {
+            out.push('[');
+            for (i, x) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                write_canonical(x, out);
+            }
+            out.push(']');
+        }
+        other => out.push_str(&other.to_string()),
     }
 }
 
@@ -35,7 +145,7 @@ impl Llm for CachedLlm {
         let mut warnings = Vec::new();
         if self.mode.reads() {
             let (cache, b, req) = (self.cache.clone(), backend.clone(), request.clone());
-            match tokio::task::spawn_blocking(move || cache.get(&b, &req)).await {
+            match tokio::task::spawn_blocking(move || lookup(&cache, &b, &req)).await {
                 Ok(Ok(Some(r))) => {
                     if let Some(s) = sink {
                         let _ = s.send(r.text.clone());
@@ -51,7 +161,7 @@ impl Llm for CachedLlm {
         if self.mode.writes() {
             let (cache, req, resp) = (self.cache.clone(), request.clone(), r.clone());
             let stored =
-                tokio::task::spawn_blocking(move || cache.put(&backend, &req, &resp)).await;
+                tokio::task::spawn_blocking(move || store(&cache, &backend, &req, &resp)).await;
             match stored {
                 Ok(Ok(())) => {}
                 Ok(Err(e)) => warnings.push(format!("cache store failed: {e}")),
@@ -67,6 +177,65 @@ impl Llm for CachedLlm {
 mod tests {
     use super::*;
     use crate::llm::scripted::ScriptedLlm;
+
+    fn scoped(text: &str, episode: &str, index: u32) -> Request {
+        Request {
+            scope: Some(crate::llm::CallScope {
+                episode: episode.into(),
+                index,
+            }),
+            ..Request::user(text)
+        }
+    }
+
+    #[test]
+    fn keys_follow_every_option_and_the_scope_and_ignore_map_order() {
+        use serde_json::json;
+        let a = Request::user("q");
+        let b = Request {
+            temperature: Some(0.0),
+            ..Request::user("q")
+        };
+        assert_ne!(cache_key("m", &a), cache_key("m", &b));
+        assert_ne!(cache_key("m", &a), cache_key("n", &a));
+        assert_eq!(cache_key("m", &a), cache_key("m", &a.clone()));
+        // A lone request keeps the key of earlier versions: backend, line break, request.
+        let old = hex::encode(Sha256::digest(
+            b"m\n{\"messages\":[{\"content\":\"q\",\"role\":\"user\"}]}",
+        ));
+        assert_eq!(cache_key("m", &a), old);
+        // The scope is part of the key: episode and index each.
+        let keys = [
+            cache_key("m", &a),
+            cache_key("m", &scoped("q", "e1", 0)),
+            cache_key("m", &scoped("q", "e1", 1)),
+            cache_key("m", &scoped("q", "e2", 0)),
+        ];
+        let distinct: std::collections::HashSet<&String> = keys.iter().collect();
+        assert_eq!(distinct.len(), 4, "{keys:?}");
+        assert_eq!(keys[1], cache_key("m", &scoped("q", "e1", 0)));
+        assert_eq!(
+            canonical_json(&json!({"b": 1, "a": {"d": [1, {"z": 0, "y": 1}], "c": null}})),
+            r#"{"a":{"c":null,"d":[1,{"y":1,"z":0}]},"b":1}"#
+        );
+    }
+
+    #[test]
+    fn a_stored_answer_comes_back_marked_cached_under_its_call_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = ResponseCache::open(&dir.path().join("c.sqlite")).unwrap();
+        let req = scoped("q", "e", 3);
+        let answer = Response {
+            text: "a".into(),
+            ..Response::default()
+        };
+        assert_eq!(lookup(&cache, "m", &req).unwrap(), None);
+        store(&cache, "m", &req, &answer).unwrap();
+        let got = lookup(&cache, "m", &req).unwrap().unwrap();
+        assert_eq!((got.text.as_str(), got.cached), ("a", true));
+        assert_eq!(lookup(&cache, "m", &req.unscoped()).unwrap(), None);
+        assert_eq!(lookup(&cache, "m", &scoped("q", "e", 4)).unwrap(), None);
+    }
 
     async fn run(mode: CacheMode, cache: &Arc<ResponseCache>, answers: &[&str]) -> Vec<Response> {
         let inner = Arc::new(ScriptedLlm::new(answers.iter().copied()));
@@ -181,7 +350,7 @@ mod tests {
                     request TEXT NOT NULL, response TEXT NOT NULL, created_unix INTEGER NOT NULL)",
             )
             .unwrap();
-            let key = crate::store::cache::cache_key("scripted", &Request::user("same"));
+            let key = cache_key("scripted", &Request::user("same"));
             conn.execute(
                 "INSERT INTO llm_cache VALUES (?1, 'scripted', '{}', ?2, 0)",
                 [

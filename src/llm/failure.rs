@@ -2,8 +2,8 @@
 //! transport errors (rebuilt without URLs, scrubbed of keys), and `Retry-After`.
 
 use super::LlmError;
-use super::http::excerpt;
 use super::secret::{Secret, scrub};
+use crate::text::excerpt;
 use reqwest::header::{HeaderMap, RETRY_AFTER};
 use serde_json::Value;
 use std::time::{Duration, SystemTime};

@@ -9,13 +9,14 @@
 //! "application/json"` with `responseJsonSchema`).
 
 use super::failure::classify_status;
-use super::http::{HttpClient, Streamed, excerpt};
+use super::http::{HttpClient, Streamed};
 use super::openai::{estimate, f32_exact};
 use super::price::Price;
 use super::ratelimit::RateLimiter;
 use super::retry::{RetryPolicy, with_retries};
 use super::secret::{Secret, scrub};
 use super::{Llm, LlmError, Request, Response, Role, TokenSink, Usage};
+use crate::text::excerpt;
 use async_trait::async_trait;
 use reqwest::header::{HeaderMap, HeaderValue};
 use serde_json::{Map, Value, json};

@@ -5,6 +5,7 @@ use super::LlmError;
 use super::failure::{classify_status, from_reqwest, retry_after_header};
 use super::secret::{Secret, scrub};
 use super::sse::SseDecoder;
+use crate::text::excerpt;
 use futures::StreamExt;
 use reqwest::header::{CONTENT_TYPE, HeaderMap};
 use serde_json::Value;
@@ -190,13 +191,4 @@ fn parse_body(backend: &str, bytes: &[u8], key: Option<&Secret>) -> Result<Value
             scrub(&excerpt(&String::from_utf8_lossy(bytes), 120), key)
         ),
     })
-}
-
-/// The first `max` characters of `text`, with an ellipsis when cut.
-pub fn excerpt(text: &str, max: usize) -> String {
-    let mut out: String = text.chars().take(max).collect();
-    if text.chars().nth(max).is_some() {
-        out.push('…');
-    }
-    out
 }

@@ -10,6 +10,7 @@ pub mod gemini;
 pub mod http;
 pub mod local;
 pub mod openai;
+pub mod options;
 pub mod price;
 pub mod ratelimit;
 pub mod replay;

@@ -9,12 +9,13 @@
 //! a last chunk with empty `choices` and `usage`, then `data: [DONE]`).
 
 use super::failure::classify_status;
-use super::http::{HttpClient, Streamed, excerpt};
+use super::http::{HttpClient, Streamed};
 use super::price::Price;
 use super::ratelimit::{RateLimiter, estimate_tokens};
 use super::retry::{RetryPolicy, with_retries};
 use super::secret::{Secret, scrub};
 use super::{Llm, LlmError, Request, Response, Role, TokenSink, Usage};
+use crate::text::excerpt;
 use async_trait::async_trait;
 use reqwest::header::{AUTHORIZATION, HeaderMap, HeaderValue};
 use serde_json::{Map, Value, json};

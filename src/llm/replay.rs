@@ -1,12 +1,28 @@
 //! `replay:FILE`: answers the model calls of a recorded trace, in order, and stops with the
 //! first difference when a request is not the one that was recorded.
+//!
+//! It reads only the trace's model calls (its lines of `"type": "llm"`, with their request,
+//! response and error), so the model layer needs nothing of the trace format beyond them.
 
-use super::http::excerpt;
 use super::{Llm, LlmError, Request, Response, TokenSink};
-use crate::trace::{self, Event};
+use crate::text::excerpt;
 use async_trait::async_trait;
+use serde::Deserialize;
 use std::path::Path;
 use std::sync::Mutex;
+
+/// What this backend reads of a trace line; other fields and other kinds of line are ignored.
+#[derive(Deserialize)]
+struct Line {
+    #[serde(rename = "type")]
+    kind: String,
+    #[serde(default)]
+    request: Option<Request>,
+    #[serde(default)]
+    response: Option<Response>,
+    #[serde(default)]
+    error: Option<String>,
+}
 
 #[derive(Debug)]
 struct Recorded {
@@ -23,41 +39,52 @@ pub struct ReplayLlm {
 }
 
 impl ReplayLlm {
+    /// The model calls of the trace at `path`. A last line cut short (a trace still being
+    /// written) is ignored; any other line that is not JSON is an error naming it.
     pub fn open(path: &Path) -> Result<Self, LlmError> {
-        let events = trace::read(path).map_err(|e| LlmError::Config(e.to_string()))?;
-        Ok(Self::from_events(
-            format!("replay:{}", path.display()),
-            &events,
-        ))
-    }
-
-    /// The model calls among `events`, in order.
-    pub fn from_events(name: String, events: &[Event]) -> Self {
-        let calls = events
-            .iter()
-            .filter_map(|e| match e {
-                Event::Llm {
-                    request,
-                    response,
-                    error,
-                    ..
-                } => Some(Recorded {
-                    request: request.clone(),
-                    outcome: match (response, error) {
-                        (Some(r), _) => Ok(r.clone()),
-                        (None, e) => Err(e
-                            .clone()
-                            .unwrap_or_else(|| "no response was recorded".to_string())),
-                    },
-                }),
-                _ => None,
-            })
-            .collect();
-        ReplayLlm {
-            name,
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            LlmError::Config(format!("cannot read the trace {}: {e}", path.display()))
+        })?;
+        let lines: Vec<&str> = text.lines().collect();
+        let mut calls = Vec::new();
+        for (i, raw) in lines.iter().enumerate() {
+            if raw.trim().is_empty() {
+                continue;
+            }
+            let line: Line = match serde_json::from_str(raw) {
+                Ok(l) => l,
+                Err(_) if i + 1 == lines.len() && !raw.trim_end().ends_with('}') => break,
+                Err(e) => {
+                    return Err(LlmError::Config(format!(
+                        "the trace {} is damaged at line {}: {e}",
+                        path.display(),
+                        i + 1
+                    )));
+                }
+            };
+            if line.kind != "llm" {
+                continue;
+            }
+            let Some(request) = line.request else {
+                return Err(LlmError::Config(format!(
+                    "the trace {} has a model call without its request at line {}",
+                    path.display(),
+                    i + 1
+                )));
+            };
+            calls.push(Recorded {
+                request,
+                outcome: match (line.response, line.error) {
+                    (Some(r), _) => Ok(r),
+                    (None, e) => Err(e.unwrap_or_else(|| "no response was recorded".to_string())),
+                },
+            });
+        }
+        Ok(ReplayLlm {
+            name: format!("replay:{}", path.display()),
             calls,
             next: Mutex::new(0),
-        }
+        })
     }
 
     /// How many recorded calls there are.
@@ -207,6 +234,41 @@ fn text_difference(a: &str, b: &str) -> String {
 mod tests {
     use super::*;
     use crate::llm::Message;
+
+    #[tokio::test]
+    async fn the_model_calls_of_a_trace_are_answered_in_order_and_a_cut_last_line_is_ignored() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.jsonl");
+        let call = |text: &str, answer: &str| {
+            serde_json::json!({"type": "llm", "phase": "plan", "attempt": 1, "template": "t",
+                "request": Request::user(text), "response": Response { text: answer.into(),
+                ..Response::default() }})
+            .to_string()
+        };
+        let lines = [
+            r#"{"type":"header","task":"arm/basic"}"#.to_string(),
+            call("a", "A"),
+            r#"{"type":"attempt","n":1}"#.to_string(),
+            call("b", "B"),
+            r#"{"type":"llm","phase":"plan""#.to_string(),
+        ];
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        let llm = ReplayLlm::open(&path).unwrap();
+        assert_eq!(llm.len(), 2);
+        assert_eq!(
+            llm.complete(&Request::user("a"), None).await.unwrap().text,
+            "A"
+        );
+        let err = llm.complete(&Request::user("c"), None).await.unwrap_err();
+        assert!(matches!(err, LlmError::ReplayDiverged(_)), "{err}");
+        std::fs::write(
+            &path,
+            [lines[1].as_str(), "not json", lines[3].as_str()].join("\n"),
+        )
+        .unwrap();
+        let err = ReplayLlm::open(&path).unwrap_err().to_string();
+        assert!(err.contains("line 2"), "{err}");
+    }
 
     #[test]
     fn differences_name_the_message_and_show_both_sides() {

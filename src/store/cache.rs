@@ -1,11 +1,9 @@
-//! The model-response cache: one self-contained SQLite table `llm_responses`, in WAL mode, safe
-//! for many tasks and processes. A call of an episode is keyed by the backend, the request, the
-//! episode and the call's index in it; a lone request (`ask`) by the backend and request alone.
+//! The model-response cache's file: one self-contained SQLite table `llm_responses`, in WAL
+//! mode, safe for many tasks and processes. It stores what the model layer hands it (a key,
+//! the request and response as JSON, the call's episode and index); the model layer decides
+//! what the key is made of.
 
-use crate::llm::{Request, Response};
 use rusqlite::{Connection, OptionalExtension, params};
-use serde_json::Value;
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, SystemTime};
@@ -82,6 +80,18 @@ const SCHEMA: &str = "CREATE TABLE IF NOT EXISTS llm_responses (
 /// and never an episode's calls, which they cannot tell apart.
 pub const LEGACY_TABLE: &str = "llm_cache";
 
+/// One stored answer.
+#[derive(Clone, Copy, Debug)]
+pub struct Entry<'a> {
+    pub key: &'a str,
+    pub backend: &'a str,
+    /// The episode and the call's index in it, for a call of an episode.
+    pub call: Option<(&'a str, u32)>,
+    /// The request and the response, as JSON.
+    pub request: &'a str,
+    pub response: &'a str,
+}
+
 impl ResponseCache {
     pub fn open(path: &Path) -> Result<Self, CacheError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -126,22 +136,15 @@ impl ResponseCache {
             .map_err(|_| CacheError::Poisoned(self.path.clone()))
     }
 
-    /// The stored response to `request` sent to `backend`, marked `cached`. A scoped request
-    /// (a call of an episode) is found only under its own episode and index.
-    pub fn get(&self, backend: &str, request: &Request) -> Result<Option<Response>, CacheError> {
-        let key = cache_key(backend, request);
-        let mut text = self.lookup("llm_responses", &key)?;
-        if text.is_none() && request.scope.is_none() && self.legacy > 0 {
-            text = self.lookup(LEGACY_TABLE, &key)?;
+    /// The stored response (its JSON) under `key`. A lone request (one that belongs to no
+    /// episode) may also be answered from the table of earlier versions, whose keys are the
+    /// same for it.
+    pub fn get(&self, key: &str, lone: bool) -> Result<Option<String>, CacheError> {
+        let text = self.lookup("llm_responses", key)?;
+        if text.is_none() && lone && self.legacy > 0 {
+            return self.lookup(LEGACY_TABLE, key);
         }
-        let Some(text) = text else { return Ok(None) };
-        let mut r: Response = serde_json::from_str(&text).map_err(|e| CacheError::Corrupt {
-            path: self.path.clone(),
-            key: key.clone(),
-            detail: e.to_string(),
-        })?;
-        r.cached = true;
-        Ok(Some(r))
+        Ok(text)
     }
 
     fn lookup(&self, table: &str, key: &str) -> Result<Option<String>, CacheError> {
@@ -155,30 +158,13 @@ impl ResponseCache {
             .map_err(|e| self.err(e))
     }
 
-    /// Stores (or replaces) the response to `request` sent to `backend`.
-    pub fn put(
-        &self,
-        backend: &str,
-        request: &Request,
-        response: &Response,
-    ) -> Result<(), CacheError> {
-        let key = cache_key(backend, request);
-        let stored = Response {
-            cached: false,
-            ..response.clone()
-        };
-        let corrupt = |e: serde_json::Error| CacheError::Corrupt {
-            path: self.path.clone(),
-            key: key.clone(),
-            detail: e.to_string(),
-        };
-        let request_json = serde_json::to_string(request).map_err(corrupt)?;
-        let response_json = serde_json::to_string(&stored).map_err(corrupt)?;
+    /// Stores (or replaces) one entry.
+    pub fn put(&self, entry: &Entry<'_>) -> Result<(), CacheError> {
         let now = SystemTime::now()
             .duration_since(SystemTime::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs() as i64);
-        let (episode, index) = match &request.scope {
-            Some(s) => (Some(s.episode.as_str()), Some(i64::from(s.index))),
+        let (episode, index) = match entry.call {
+            Some((episode, index)) => (Some(episode), Some(i64::from(index))),
             None => (None, None),
         };
         self.conn()?
@@ -187,12 +173,12 @@ impl ResponseCache {
                     (key, backend, episode, call_index, request, response, created_unix)
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
                 params![
-                    key,
-                    backend,
+                    entry.key,
+                    entry.backend,
                     episode,
                     index,
-                    request_json,
-                    response_json,
+                    entry.request,
+                    entry.response,
                     now
                 ],
             )
@@ -252,133 +238,28 @@ fn legacy_rows(conn: &Connection) -> rusqlite::Result<u64> {
     .map(|n| n.max(0) as u64)
 }
 
-/// The cache key: hex SHA-256 of the backend spec (which names provider, endpoint and model),
-/// the canonical JSON of the request (every message and option) and, for a call of an episode,
-/// the episode's identity and the call's index. A request without a scope has the key earlier
-/// versions gave every request.
-pub fn cache_key(backend: &str, request: &Request) -> String {
-    let value = serde_json::to_value(request).unwrap_or(Value::Null);
-    let mut h = Sha256::new();
-    h.update(backend.as_bytes());
-    h.update(b"\n");
-    h.update(canonical_json(&value).as_bytes());
-    if let Some(scope) = &request.scope {
-        // Canonical JSON holds no raw line break, so these fields cannot run into it.
-        h.update(b"\nepisode\n");
-        h.update(scope.episode.as_bytes());
-        h.update(b"\ncall\n");
-        h.update(scope.index.to_string().as_bytes());
-    }
-    hex::encode(h.finalize())
-}
-
-/// JSON with object keys sorted at every level and no whitespace, so equal values always
-/// give equal text whatever the map order.
-pub fn canonical_json(v: &Value) -> String {
-    let mut out = String::new();
-    write_canonical(v, &mut out);
-    out
-}
-
-fn write_canonical(v: &Value, out: &mut String) {
-    match v {
-        Value::Object(m) => {
-            let mut keys: Vec<&String> = m.keys().collect();
-            keys.sort();
-            out.push('{');
-            for (i, k) in keys.iter().enumerate() {
-                if i > 0 {
-                    out.push(',');
-                }
-                out.push_str(&Value::String((*k).clone()).to_string());
-                out.push(':');
-                write_canonical(&m[k.as_str()], out);
-            }
-            out.push('}');
-        }
-        Value::Array(a) => {
-            out.push('[');
-            for (i, x) in a.iter().enumerate() {
-                if i > 0 {
-                    out.push(',');
-                }
-                write_canonical(x, out);
-            }
-            out.push(']');
-        }
-        other => out.push_str(&other.to_string()),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::llm::CallScope;
-    use serde_json::json;
     use std::sync::Arc;
 
-    fn answer(text: &str) -> Response {
-        Response {
-            text: text.into(),
-            finish_reason: Some("stop".into()),
-            ..Response::default()
-        }
-    }
-
-    fn scoped(text: &str, episode: &str, index: u32) -> Request {
-        Request {
-            scope: Some(CallScope {
-                episode: episode.into(),
-                index,
-            }),
-            ..Request::user(text)
+    fn entry<'a>(key: &'a str, call: Option<(&'a str, u32)>, response: &'a str) -> Entry<'a> {
+        Entry {
+            key,
+            backend: "m",
+            call,
+            request: "{}",
+            response,
         }
     }
 
     #[test]
-    fn keys_follow_every_option_and_the_scope_and_ignore_map_order() {
-        let a = Request::user("q");
-        let b = Request {
-            temperature: Some(0.0),
-            ..Request::user("q")
-        };
-        assert_ne!(cache_key("m", &a), cache_key("m", &b));
-        assert_ne!(cache_key("m", &a), cache_key("n", &a));
-        assert_eq!(cache_key("m", &a), cache_key("m", &a.clone()));
-        // A lone request keeps the key of earlier versions: backend, line break, request.
-        let old = hex::encode(Sha256::digest(
-            b"m\n{\"messages\":[{\"content\":\"q\",\"role\":\"user\"}]}",
-        ));
-        assert_eq!(cache_key("m", &a), old);
-        // The scope is part of the key: episode and index each.
-        let keys = [
-            cache_key("m", &a),
-            cache_key("m", &scoped("q", "e1", 0)),
-            cache_key("m", &scoped("q", "e1", 1)),
-            cache_key("m", &scoped("q", "e2", 0)),
-        ];
-        let distinct: std::collections::HashSet<&String> = keys.iter().collect();
-        assert_eq!(distinct.len(), 4, "{keys:?}");
-        assert_eq!(keys[1], cache_key("m", &scoped("q", "e1", 0)));
-        assert_eq!(
-            canonical_json(&json!({"b": 1, "a": {"d": [1, {"z": 0, "y": 1}], "c": null}})),
-            r#"{"a":{"c":null,"d":[1,{"y":1,"z":0}]},"b":1}"#
-        );
-    }
-
-    #[test]
-    fn stored_responses_come_back_marked_cached_under_their_scope_only() {
+    fn entries_come_back_by_key_with_their_episode_and_call() {
         let dir = tempfile::tempdir().unwrap();
         let cache = ResponseCache::open(&dir.path().join("sub/cache.sqlite")).unwrap();
-        let req = scoped("q", "e", 3);
-        assert_eq!(cache.get("m", &req).unwrap(), None);
-        cache.put("m", &req, &answer("a")).unwrap();
-        let got = cache.get("m", &req).unwrap().unwrap();
-        assert!(got.cached);
-        assert_eq!(got.text, "a");
-        assert_eq!(cache.get("m", &req.unscoped()).unwrap(), None);
-        assert_eq!(cache.get("m", &scoped("q", "e", 4)).unwrap(), None);
-        // The row says which episode and call it belongs to.
+        assert_eq!(cache.get("k", false).unwrap(), None);
+        cache.put(&entry("k", Some(("e", 3)), "\"a\"")).unwrap();
+        assert_eq!(cache.get("k", false).unwrap().as_deref(), Some("\"a\""));
         let conn = cache.conn().unwrap();
         let (episode, index): (String, i64) = conn
             .query_row("SELECT episode, call_index FROM llm_responses", [], |r| {
@@ -394,26 +275,15 @@ mod tests {
     }
 
     #[test]
-    fn a_file_of_an_earlier_version_is_named_and_its_entries_answer_lone_requests_only() {
+    fn the_table_of_earlier_versions_answers_lone_requests_only_and_is_named() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("old.sqlite");
-        // The table and key of earlier versions, as they wrote them.
-        let req = Request::user("q");
         {
             let conn = Connection::open(&path).unwrap();
-            conn.execute(
+            conn.execute_batch(
                 "CREATE TABLE llm_cache (key TEXT PRIMARY KEY, backend TEXT NOT NULL,
-                    request TEXT NOT NULL, response TEXT NOT NULL, created_unix INTEGER NOT NULL)",
-                [],
-            )
-            .unwrap();
-            conn.execute(
-                "INSERT INTO llm_cache VALUES (?1, 'm', ?2, ?3, 0)",
-                params![
-                    cache_key("m", &req),
-                    serde_json::to_string(&req).unwrap(),
-                    serde_json::to_string(&answer("old")).unwrap()
-                ],
+                    request TEXT NOT NULL, response TEXT NOT NULL, created_unix INTEGER NOT NULL);
+                 INSERT INTO llm_cache VALUES ('k', 'm', '{}', '\"old\"', 0);",
             )
             .unwrap();
         }
@@ -425,16 +295,10 @@ mod tests {
                 && notice.contains("DROP TABLE llm_cache"),
             "{notice}"
         );
-        // A lone request is answered by it; a call of an episode with the same text is not.
-        assert_eq!(cache.get("m", &req).unwrap().unwrap().text, "old");
-        assert_eq!(cache.get("m", &scoped("q", "e", 0)).unwrap(), None);
-        cache
-            .put("m", &scoped("q", "e", 0), &answer("new"))
-            .unwrap();
-        assert_eq!(
-            cache.get("m", &scoped("q", "e", 0)).unwrap().unwrap().text,
-            "new"
-        );
+        assert_eq!(cache.get("k", true).unwrap().as_deref(), Some("\"old\""));
+        assert_eq!(cache.get("k", false).unwrap(), None);
+        cache.put(&entry("k", Some(("e", 0)), "\"new\"")).unwrap();
+        assert_eq!(cache.get("k", false).unwrap().as_deref(), Some("\"new\""));
         // The old table is left as it was.
         assert_eq!(cache.len().unwrap(), 1);
         assert_eq!(ResponseCache::open(&path).unwrap().legacy_len(), 1);
@@ -453,10 +317,8 @@ mod tests {
                 let cache = caches[t % 2].clone();
                 std::thread::spawn(move || {
                     for i in 0..25 {
-                        let req = Request::user(format!("{t}-{i}"));
-                        cache
-                            .put("m", &req, &answer(&req.messages[0].content))
-                            .unwrap();
+                        let key = format!("{t}-{i}");
+                        cache.put(&entry(&key, None, &key)).unwrap();
                     }
                 })
             })
@@ -465,7 +327,6 @@ mod tests {
             t.join().unwrap();
         }
         assert_eq!(caches[0].len().unwrap(), 200);
-        let req = Request::user("5-7");
-        assert_eq!(caches[1].get("m", &req).unwrap().unwrap().text, "5-7");
+        assert_eq!(caches[1].get("5-7", true).unwrap().as_deref(), Some("5-7"));
     }
 }

@@ -1,6 +1,10 @@
 //! The record of an episode: one JSON object per line, written as it happens (flushed per
 //! event, readable while being written), read back for replay and for the playground.
 
+pub mod headline;
+
+pub use headline::{Marks, headline};
+
 use crate::llm::{Request, Response};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -129,6 +133,8 @@ pub enum StopReason {
     AgentEnded,
     ModelCallBudget,
     ModelError,
+    /// A prompt could not be rendered (an edited or overridden template).
+    PromptError,
     Cancelled,
 }
 
@@ -210,6 +216,8 @@ pub enum NoteKind {
     CodeError,
     /// A model call that failed after retries.
     ModelError,
+    /// A prompt that could not be rendered; the text is the error.
+    PromptError,
     /// Anything else worth showing.
     Info,
 }
@@ -226,6 +234,7 @@ impl NoteKind {
             NoteKind::Code => "code",
             NoteKind::CodeError => "code error",
             NoteKind::ModelError => "model error",
+            NoteKind::PromptError => "prompt error",
             NoteKind::Info => "note",
         }
     }

@@ -481,6 +481,17 @@ impl App {
             (crate::trace::StopReason::ModelError, Some(err)) => {
                 RunState::Failed(format!("the model call failed: {err}"))
             }
+            (crate::trace::StopReason::PromptError, _) => {
+                let why = self.events.iter().rev().find_map(|e| match e {
+                    Event::Note {
+                        kind: crate::trace::NoteKind::PromptError,
+                        text,
+                        ..
+                    } => Some(text.clone()),
+                    _ => None,
+                });
+                RunState::Failed(why.unwrap_or_else(|| "a prompt could not be rendered".into()))
+            }
             (crate::trace::StopReason::ModelError, None) => RunState::Failed(format!(
                 "the {} agent stopped with a model error before any call \
                  (is it available in this build, and is a model picked with M?)",
@@ -522,10 +533,6 @@ impl App {
         if k.kind == ratatui::crossterm::event::KeyEventKind::Release {
             return Vec::new();
         }
-        // Ctrl+Z suspends from anywhere.
-        if k.modifiers.contains(KeyModifiers::CONTROL) && k.code == KeyCode::Char('z') {
-            return vec![Effect::Suspend];
-        }
         let ctx = self.context();
         // The application's keys come before the editor's and the input line's.
         match keymap::lookup(ctx, &k) {
@@ -544,8 +551,6 @@ impl App {
     fn type_key(&mut self, k: KeyEvent) {
         let ctrl = k.modifiers.contains(KeyModifiers::CONTROL);
         match k.code {
-            KeyCode::Char('u') if ctrl => self.input.clear(),
-            KeyCode::Char('w') if ctrl => self.input.delete_word(),
             KeyCode::Char(c) if !ctrl => self.input.push(c),
             KeyCode::Backspace => self.input.backspace(),
             _ => {}
@@ -632,6 +637,10 @@ impl App {
                 return vec![Effect::Quit];
             }
             Action::Help => self.overlay = Overlay::Help { scroll: 0 },
+            Action::Suspend => return vec![Effect::Suspend],
+            Action::Redraw => return vec![Effect::Redraw],
+            Action::ClearLine => self.input.clear(),
+            Action::DeleteWord => self.input.delete_word(),
             Action::StepEvent => self.step(Granularity::Event),
             Action::StepPhase => self.step(Granularity::Phase),
             Action::StepAttempt => self.step(Granularity::Attempt),

@@ -1,8 +1,8 @@
 //! The prompt editor: the project's own type around ratatui-textarea, so the widget can be
 //! replaced in this one file. It edits one template and knows where its saved copy lives.
 
-use super::sanitize::sanitize;
 use super::theme::{Meaning, Theme};
+use crate::text::sanitize;
 use ratatui::Frame;
 use ratatui::crossterm::event::{Event as TermEvent, KeyEvent};
 use ratatui::layout::Rect;
@@ -93,7 +93,7 @@ impl PromptEditor {
 /// Where saved prompt overrides live: `<config dir>/prompts/` (layered over the built-ins at
 /// start, in the `<agent>/<name>.txt` layout of the repository's `prompts/`).
 pub fn prompt_dir() -> Option<PathBuf> {
-    directories::ProjectDirs::from("", "", "infoseeker").map(|d| d.config_dir().join("prompts"))
+    crate::paths::prompt_overrides()
 }
 
 /// The file of one template's override under `dir`.

@@ -71,6 +71,8 @@ pub enum Effect {
     Start(Box<Launch>),
     /// Ctrl+Z: restore the terminal, stop the process, take the terminal back on resume.
     Suspend,
+    /// Ctrl+L: forget what is on the screen and draw all of it again.
+    Redraw,
     /// Start or stop the spinner's tick timer.
     Ticking(bool),
     Quit,

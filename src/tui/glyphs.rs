@@ -40,6 +40,16 @@ const ASCII_BORDER: border::Set<'static> = border::Set {
 };
 
 impl Glyphs {
+    /// The marks of a trace event's headline in this glyph set.
+    pub fn marks(&self) -> crate::trace::Marks {
+        crate::trace::Marks {
+            ok: self.ok,
+            fail: self.fail,
+            arrow: self.arrow,
+            dot: self.dot,
+        }
+    }
+
     pub const UNICODE: Glyphs = Glyphs {
         ascii: false,
         ok: "✓",

@@ -1,7 +1,7 @@
 //! The one-line input of manual play: typing, completion from the environment's action forms,
 //! and a history of sent lines.
 
-use super::sanitize::sanitize;
+use crate::text::sanitize;
 
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct InputLine {

@@ -20,6 +20,8 @@ pub enum Context {
     Raw,
     /// The help overlay.
     Help,
+    /// Keys that work whatever has the focus.
+    Everywhere,
 }
 
 impl Context {
@@ -31,6 +33,7 @@ impl Context {
             Context::Picker => "Pickers",
             Context::Raw => "Raw model call",
             Context::Help => "Help",
+            Context::Everywhere => "Everywhere",
         }
     }
 }
@@ -72,6 +75,11 @@ pub enum Action {
     // editor
     SaveRerun,
     ResetPrompt,
+    ClearLine,
+    DeleteWord,
+    // everywhere
+    Suspend,
+    Redraw,
     // lists and viewers
     Up,
     Down,
@@ -365,6 +373,20 @@ pub static BINDINGS: &[Binding] = &[
         "leave",
         "leave the input line (the text is kept)",
     ),
+    b(
+        C::Input,
+        &[Key::Ctrl('u')],
+        A::ClearLine,
+        "",
+        "clear the line",
+    ),
+    b(
+        C::Input,
+        &[Key::Ctrl('w')],
+        A::DeleteWord,
+        "",
+        "delete the word before the cursor",
+    ),
     b(C::Input, &[Key::Ctrl('c')], A::Quit, "", "quit"),
     b(
         C::Editor,
@@ -485,15 +507,33 @@ pub static BINDINGS: &[Binding] = &[
         "close the help",
     ),
     b(C::Help, &[Key::Ctrl('c')], A::Quit, "", "quit"),
+    b(
+        C::Everywhere,
+        &[Key::Ctrl('z')],
+        A::Suspend,
+        "",
+        "suspend to the shell (resume with fg)",
+    ),
+    b(
+        C::Everywhere,
+        &[Key::Ctrl('l')],
+        A::Redraw,
+        "",
+        "repaint the whole screen",
+    ),
 ];
 
-/// The action a key has in a context.
+/// The action a key has in a context: its own part of the table first, then the keys that
+/// work everywhere.
 pub fn lookup(context: Context, ev: &KeyEvent) -> Option<Action> {
-    BINDINGS
-        .iter()
-        .filter(|b| b.context == context)
-        .find(|b| b.keys.iter().any(|k| k.matches(ev)))
-        .map(|b| b.action)
+    let find = |c: Context| {
+        BINDINGS
+            .iter()
+            .filter(|b| b.context == c)
+            .find(|b| b.keys.iter().any(|k| k.matches(ev)))
+            .map(|b| b.action)
+    };
+    find(context).or_else(|| find(Context::Everywhere))
 }
 
 /// The keys of a binding as the help and footer write them: `s`, `Up/k`.

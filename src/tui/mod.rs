@@ -12,7 +12,6 @@ pub mod keymap;
 pub mod models;
 pub mod panes;
 pub mod pickers;
-pub mod sanitize;
 pub mod terminal;
 pub mod text;
 pub mod theme;
@@ -60,11 +59,8 @@ pub fn build_app(opts: &PlayOptions) -> Result<App, TuiError> {
     let theme = match &opts.theme {
         Some(name) => {
             // A name that is neither built in nor a file may be one of the user's themes.
-            let user = editor::prompt_dir()
-                .and_then(|p| {
-                    p.parent()
-                        .map(|c| c.join("themes").join(format!("{name}.toml")))
-                })
+            let user = crate::paths::user_themes()
+                .map(|d| d.join(format!("{name}.toml")))
                 .filter(|p| p.is_file() && !theme::BUILTIN.iter().any(|(n, _)| n == name));
             match user {
                 Some(p) => Theme::load(&p.display().to_string(), &env)?,
@@ -95,7 +91,11 @@ pub fn run(opts: PlayOptions) -> Result<(), TuiError> {
         .enable_all()
         .build()?;
     let app = build_app(&opts)?;
-    runtime.block_on(run_app(app))
+    let result = runtime.block_on(run_app(app));
+    // A model call may still be computing on a blocking thread (the embedded model): quitting
+    // does not wait for it.
+    runtime.shutdown_background();
+    result
 }
 
 async fn run_app(mut app: App) -> Result<(), TuiError> {
@@ -132,17 +132,9 @@ async fn run_app(mut app: App) -> Result<(), TuiError> {
                 }
                 Effect::Suspend => {
                     terminal::suspend()?;
-                    // `Terminal::clear` asks the terminal for the cursor position, and the
-                    // reader thread holds the input: clear by hand, then draw a blank frame
-                    // so the next frame is drawn in full.
-                    ratatui::crossterm::execute!(
-                        std::io::stdout(),
-                        ratatui::crossterm::terminal::Clear(
-                            ratatui::crossterm::terminal::ClearType::All
-                        )
-                    )?;
-                    term.draw(|f| f.render_widget(ratatui::widgets::Clear, f.area()))?;
+                    repaint(&mut term)?;
                 }
+                Effect::Redraw => repaint(&mut term)?,
                 Effect::Quit => return Ok(()),
             }
         }
@@ -154,6 +146,19 @@ async fn run_app(mut app: App) -> Result<(), TuiError> {
         // Take whatever else is queued (a burst of tokens) before drawing once.
         drain(&mut rx, &mut app, &mut pending);
     }
+}
+
+/// Makes the next frame draw the whole screen: whatever wrote to the terminal behind the
+/// playground's back is gone. `Terminal::clear` would ask the terminal for the cursor position
+/// while the reader thread holds the input, so the screen is cleared by hand and a blank frame
+/// resets ratatui's idea of what is shown.
+fn repaint(term: &mut Terminal<CrosstermBackend<std::io::Stdout>>) -> std::io::Result<()> {
+    ratatui::crossterm::execute!(
+        std::io::stdout(),
+        ratatui::crossterm::terminal::Clear(ratatui::crossterm::terminal::ClearType::All)
+    )?;
+    term.draw(|f| f.render_widget(ratatui::widgets::Clear, f.area()))?;
+    Ok(())
 }
 
 fn drain(rx: &mut UnboundedReceiver<AppEvent>, app: &mut App, pending: &mut Vec<Effect>) {
@@ -230,10 +235,9 @@ fn spawn_ticker(tx: UnboundedSender<AppEvent>) -> tokio::task::JoinHandle<()> {
 
 /// Where the playground records its episodes: `<data dir>/traces/`.
 fn trace_path(l: &Launch) -> Option<PathBuf> {
-    let dirs = directories::ProjectDirs::from("", "", "infoseeker")?;
     let stamp = crate::agent::runner::now_rfc3339().replace(':', "");
     let task = l.task.as_str().replace('/', "-");
-    let dir = dirs.data_dir().join("traces");
+    let dir = crate::paths::traces()?;
     // No trace rather than no episode when the directory cannot be made.
     std::fs::create_dir_all(&dir).ok()?;
     Some(dir.join(format!(
@@ -301,8 +305,8 @@ async fn episode(
     spec.replay = l.replay;
     spec.human = l.human;
     spec.trace_path = trace;
-    spec.generation.structured = l.model == "local";
-    spec.observer = crate::agent::observer::for_task(l.task, l.instance);
+    spec.generation.structured = crate::llm::options::structured_by_default(&l.model);
+    spec.observer = crate::bayes::observer::for_task(l.task, l.instance);
     let fwd = tx.clone();
     let forward = tokio::spawn(async move {
         while let Some(update) = urx.recv().await {

@@ -23,7 +23,7 @@ pub fn build(
         let answers = answers.ok_or("no answer channel for the human model")?;
         return Ok(Some(Arc::new(HumanLlm::new(run, ui.clone(), answers))));
     }
-    let opts = crate::cli::model_args::ModelOptions {
+    let opts = crate::llm::options::ModelOptions {
         model: Some(spec.to_string()),
         ..Default::default()
     };

@@ -1,8 +1,8 @@
 //! Render units that know their width: styled lines wrapped to a width (so a resize reflows),
 //! and a bordered text pane that shows the tail or a scrolled window of them.
 
-use super::sanitize::for_display;
 use super::theme::{Meaning, Theme};
+use crate::text::for_display;
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::style::Style;

@@ -105,7 +105,8 @@ pub enum ThemeError {
     #[error("theme {source_name}: '{value}' is not a colour (a name like cyan, #rrggbb or 0-255)")]
     BadColour { source_name: String, value: String },
     #[error(
-        "no theme named '{name}' (built in: dark, light, high-contrast, mono; or a .toml path)"
+        "no theme named '{name}' (built in: {}; or a .toml path)",
+        BUILTIN.map(|(n, _)| n).join(", ")
     )]
     NotFound { name: String },
     #[error("cannot read theme {path}: {detail}")]
@@ -165,27 +166,11 @@ pub struct Theme {
     pub truecolor: bool,
 }
 
+/// The default styles: the shipped `dark` theme, which names every meaning. It always parses
+/// (a test holds it to that); should it not, everything is drawn in the terminal's default
+/// colours rather than not at all.
 fn defaults() -> BTreeMap<Meaning, Style> {
-    use Color::*;
-    let fg = |c: Color| Style::default().fg(c);
-    let mut m = BTreeMap::new();
-    m.insert(Meaning::Text, Style::default());
-    m.insert(Meaning::Muted, fg(DarkGray));
-    m.insert(Meaning::Accent, fg(Cyan).add_modifier(Modifier::BOLD));
-    m.insert(Meaning::Title, fg(Cyan).add_modifier(Modifier::BOLD));
-    m.insert(Meaning::Border, fg(DarkGray));
-    m.insert(Meaning::Selection, Style::default().fg(Black).bg(Cyan));
-    m.insert(Meaning::Success, fg(Green));
-    m.insert(Meaning::Failure, fg(Red));
-    m.insert(Meaning::Warning, fg(Yellow));
-    m.insert(Meaning::Reveal, fg(Magenta).add_modifier(Modifier::BOLD));
-    m.insert(Meaning::Robot, fg(Cyan));
-    m.insert(Meaning::Ghost, fg(DarkGray));
-    m.insert(Meaning::Goal, fg(Green).add_modifier(Modifier::BOLD));
-    m.insert(Meaning::Obstacle, fg(Red));
-    m.insert(Meaning::Item, fg(Yellow));
-    m.insert(Meaning::Streaming, fg(Blue));
-    m
+    styles_of("dark", BUILTIN[0].1, BTreeMap::new()).unwrap_or_default()
 }
 
 fn parse_colour(s: &str) -> Option<Color> {
@@ -236,52 +221,8 @@ impl Theme {
 
     /// A theme from TOML text over the built-in defaults (no environment applied).
     pub fn parse(source_name: &str, text: &str) -> Result<Self, ThemeError> {
-        let file: ThemeFile = toml::from_str(text).map_err(|e| ThemeError::Parse {
-            source_name: source_name.to_string(),
-            detail: e.message().to_string(),
-        })?;
-        let mut styles = defaults();
-        for (key, spec) in file.colors {
-            let Some(meaning) = Meaning::ALL.into_iter().find(|m| m.key() == key) else {
-                return Err(ThemeError::UnknownMeaning {
-                    source_name: source_name.to_string(),
-                    key,
-                    known: Meaning::ALL.map(|m| m.key()).join(", "),
-                });
-            };
-            let colour = |v: &str| {
-                parse_colour(v).ok_or_else(|| ThemeError::BadColour {
-                    source_name: source_name.to_string(),
-                    value: v.to_string(),
-                })
-            };
-            let style = match spec {
-                StyleSpec::Fg(c) => Style::default().fg(colour(&c)?),
-                StyleSpec::Full(f) => {
-                    let mut s = Style::default();
-                    if let Some(c) = &f.fg {
-                        s = s.fg(colour(c)?);
-                    }
-                    if let Some(c) = &f.bg {
-                        s = s.bg(colour(c)?);
-                    }
-                    for (on, m) in [
-                        (f.bold, Modifier::BOLD),
-                        (f.underline, Modifier::UNDERLINED),
-                        (f.reversed, Modifier::REVERSED),
-                        (f.dim, Modifier::DIM),
-                    ] {
-                        if on {
-                            s = s.add_modifier(m);
-                        }
-                    }
-                    s
-                }
-            };
-            styles.insert(meaning, style);
-        }
         Ok(Theme {
-            styles,
+            styles: styles_of(source_name, text, defaults())?,
             no_color: false,
             truecolor: false,
         })
@@ -319,6 +260,58 @@ impl Theme {
     }
 }
 
+/// The styles a theme file gives, layered over `styles`.
+fn styles_of(
+    source_name: &str,
+    text: &str,
+    mut styles: BTreeMap<Meaning, Style>,
+) -> Result<BTreeMap<Meaning, Style>, ThemeError> {
+    let file: ThemeFile = toml::from_str(text).map_err(|e| ThemeError::Parse {
+        source_name: source_name.to_string(),
+        detail: e.message().to_string(),
+    })?;
+    for (key, spec) in file.colors {
+        let Some(meaning) = Meaning::ALL.into_iter().find(|m| m.key() == key) else {
+            return Err(ThemeError::UnknownMeaning {
+                source_name: source_name.to_string(),
+                key,
+                known: Meaning::ALL.map(|m| m.key()).join(", "),
+            });
+        };
+        let colour = |v: &str| {
+            parse_colour(v).ok_or_else(|| ThemeError::BadColour {
+                source_name: source_name.to_string(),
+                value: v.to_string(),
+            })
+        };
+        let style = match spec {
+            StyleSpec::Fg(c) => Style::default().fg(colour(&c)?),
+            StyleSpec::Full(f) => {
+                let mut s = Style::default();
+                if let Some(c) = &f.fg {
+                    s = s.fg(colour(c)?);
+                }
+                if let Some(c) = &f.bg {
+                    s = s.bg(colour(c)?);
+                }
+                for (on, m) in [
+                    (f.bold, Modifier::BOLD),
+                    (f.underline, Modifier::UNDERLINED),
+                    (f.reversed, Modifier::REVERSED),
+                    (f.dim, Modifier::DIM),
+                ] {
+                    if on {
+                        s = s.add_modifier(m);
+                    }
+                }
+                s
+            }
+        };
+        styles.insert(meaning, style);
+    }
+    Ok(styles)
+}
+
 /// The xterm 256-colour index nearest to `rgb` (the 6×6×6 cube or the grey ramp).
 pub fn nearest_256(rgb: [u8; 3]) -> u8 {
     const LEVELS: [u8; 6] = [0, 95, 135, 175, 215, 255];
@@ -353,6 +346,27 @@ pub fn nearest_256(rgb: [u8; 3]) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_theme_is_the_shipped_dark_file_and_names_every_meaning() {
+        let file: ThemeFile = toml::from_str(BUILTIN[0].1).unwrap();
+        for m in Meaning::ALL {
+            assert!(
+                file.colors.contains_key(m.key()),
+                "dark.toml lacks {}",
+                m.key()
+            );
+        }
+        let d = defaults();
+        assert_eq!(d.len(), Meaning::ALL.len());
+        assert_eq!(
+            d[&Meaning::Accent],
+            Style::default()
+                .fg(Color::Cyan)
+                .add_modifier(Modifier::BOLD)
+        );
+        assert_eq!(Theme::load("dark", &|_| None).unwrap().styles, d);
+    }
 
     fn no_env(_: &str) -> Option<String> {
         None

@@ -4,9 +4,9 @@
 use super::app::{App, Overlay, PANES};
 use super::keymap::{self, BINDINGS, Context};
 use super::panes::{environment, insights, plan, seeking, status, trajectory};
-use super::sanitize::for_display;
 use super::text::{Look, Scroll, pane, span, wrap};
 use super::theme::Meaning;
+use crate::text::for_display;
 use crate::trace::Event;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -298,6 +298,7 @@ pub fn help_lines(app: &App, width: u16) -> Vec<Line<'static>> {
         Context::Picker,
         Context::Raw,
         Context::Help,
+        Context::Everywhere,
     ] {
         out.push(Line::from(Span::styled(
             ctx.title(),

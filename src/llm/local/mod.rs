@@ -388,7 +388,8 @@ pub fn shared() -> Result<LocalLlm, LlmError> {
     if let Some(m) = guard.as_ref() {
         return Ok(m.clone());
     }
-    let path = ensure_model(None, &mut |_| {}).map_err(|e| LlmError::Config(e.to_string()))?;
+    let path =
+        ensure_model(None, &mut |_: &str| {}).map_err(|e| LlmError::Config(e.to_string()))?;
     let model = LocalLlm::load(&path)?;
     *guard = Some(model.clone());
     Ok(model)

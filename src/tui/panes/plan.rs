@@ -86,6 +86,7 @@ pub fn lines(app: &App) -> Vec<Line<'static>> {
                     NoteKind::Code => ("code:\n", Meaning::Muted),
                     NoteKind::CodeError => ("code error: ", Meaning::Failure),
                     NoteKind::ModelError => ("model error: ", Meaning::Failure),
+                    NoteKind::PromptError => ("prompt error: ", Meaning::Failure),
                     _ => ("", Meaning::Muted),
                 };
                 out.push(Line::from(vec![

@@ -33,6 +33,7 @@ pub fn lines(app: &App) -> Vec<Line<'static>> {
                     NoteKind::Plan => ("probes: ", Meaning::Text),
                     NoteKind::ParseError => ("could not parse: ", Meaning::Failure),
                     NoteKind::ModelError => ("model error: ", Meaning::Failure),
+                    NoteKind::PromptError => ("prompt error: ", Meaning::Failure),
                     _ => ("", Meaning::Text),
                 };
                 out.push(Line::from(vec![

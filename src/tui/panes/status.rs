@@ -121,7 +121,7 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
             RunState::Running => ("running".to_string(), Meaning::Accent),
             RunState::Paused => ("paused".to_string(), Meaning::Warning),
             RunState::Finished(s) if s.success => ("success".to_string(), Meaning::Success),
-            RunState::Finished(s) => (format!("ended: {}", stop_words(&s.stop)), Meaning::Failure),
+            RunState::Finished(s) => (format!("ended: {}", s.stop.words()), Meaning::Failure),
             RunState::Failed(_) => ("error".to_string(), Meaning::Failure),
             RunState::Recorded => ("recorded trace".to_string(), Meaning::Muted),
         };
@@ -141,7 +141,7 @@ pub fn footer(frame: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     if let Some((msg, m)) = &app.message {
         let line = Line::from(Span::styled(
-            crate::tui::sanitize::sanitize(msg).replace('\n', " "),
+            crate::text::sanitize(msg).replace('\n', " "),
             t.style(*m),
         ));
         frame.render_widget(Paragraph::new(line), area);
@@ -160,21 +160,6 @@ pub fn footer(frame: &mut Frame, area: Rect, app: &App) {
         spans.push(Span::styled(format!(" {word}  "), t.style(Meaning::Muted)));
     }
     frame.render_widget(Paragraph::new(Line::from(spans)), area);
-}
-
-/// How an episode ended, for a person.
-pub fn stop_words(s: &crate::trace::StopReason) -> &'static str {
-    use crate::trace::StopReason as S;
-    match s {
-        S::Success => "goal reached",
-        S::StepBudget => "out of steps",
-        S::AttemptBudget => "out of attempts",
-        S::WallClock => "out of time",
-        S::AgentEnded => "the agent stopped",
-        S::ModelCallBudget => "out of model calls",
-        S::ModelError => "model error",
-        S::Cancelled => "cancelled",
-    }
 }
 
 /// `s` cut to `max` characters, the cut marked.

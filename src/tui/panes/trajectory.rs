@@ -1,94 +1,27 @@
 //! The trajectory: one row per trace event, with the cursor that picks the event whose state
 //! the other panes show.
 
-use crate::trace::{Event, NoteKind};
+use crate::trace::{Event, NoteKind, headline};
 use crate::tui::app::App;
-use crate::tui::sanitize::sanitize;
 use crate::tui::theme::Meaning;
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Paragraph};
 
-fn one_line(s: &str) -> String {
-    sanitize(s).replace(['\n', '\t'], " ")
-}
-
 /// The row of one event: (meaning, text).
 pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
-    let g = &app.glyphs;
-    let text = match e {
-        Event::Header(h) => format!(
-            "start {} #{} {d} agent {} {d} model {}",
-            h.task,
-            h.instance,
-            h.agent,
-            h.model,
-            d = g.dot
-        ),
-        Event::Attempt { n } => format!("attempt {n} begins"),
-        Event::Reset { .. } => "environment reset".to_string(),
-        Event::Llm {
-            phase,
-            template,
-            response,
-            error,
-            ..
-        } => match (response, error) {
-            (Some(r), _) => format!(
-                "model {} ({template}) {}{}{} tok{}",
-                phase.as_str(),
-                r.usage.tokens_in,
-                g.arrow,
-                r.usage.tokens_out,
-                if r.cached { ", cached" } else { "" }
-            ),
-            (None, e) => format!(
-                "model {} ({template}) failed: {}",
-                phase.as_str(),
-                e.clone().unwrap_or_default()
-            ),
-        },
-        Event::Action {
-            step,
-            action,
-            observation,
-            ok,
-            ..
-        } => format!(
-            "{} step {step}: {action} {} {observation}",
-            if *ok { g.ok } else { g.fail },
-            g.arrow
-        ),
-        Event::Meta {
-            action,
-            observation,
-            ..
-        } => format!("{action} {} {observation}", g.arrow),
-        Event::Note { kind, text, .. } => format!("{}: {text}", kind.label()),
-        Event::Belief {
-            hypotheses,
-            entropy_bits,
-            bits_learned,
-            ..
-        } => format!(
-            "observer: {hypotheses} hypotheses, {entropy_bits:.2} bits left (+{bits_learned:.2})"
-        ),
-        Event::Summary(s) => format!(
-            "end: {} after {} steps, {} attempts, {} model calls ({})",
-            if s.success { "success" } else { "failure" },
-            s.steps,
-            s.attempts,
-            s.llm_calls,
-            super::status::stop_words(&s.stop)
-        ),
-    };
+    let text = headline(e, app.glyphs.marks());
     let m = match e {
         Event::Action { ok: true, .. } => Meaning::Success,
         Event::Action { ok: false, .. } => Meaning::Failure,
         Event::Llm { error: Some(_), .. } => Meaning::Failure,
         Event::Note {
-            kind: NoteKind::ParseError | NoteKind::CodeError | NoteKind::ModelError,
+            kind:
+                NoteKind::ParseError
+                | NoteKind::CodeError
+                | NoteKind::ModelError
+                | NoteKind::PromptError,
             ..
         } => Meaning::Failure,
         Event::Summary(s) if s.success => Meaning::Success,
@@ -97,7 +30,7 @@ pub fn describe(app: &App, index: usize, e: &Event) -> (Meaning, String) {
         _ => Meaning::Text,
     };
     let _ = index;
-    (m, one_line(&text))
+    (m, text)
 }
 
 pub fn draw(frame: &mut Frame, area: Rect, app: &App) {

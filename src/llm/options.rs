@@ -1,12 +1,12 @@
-//! The model options shared by `run`, `bench`, `play`, `ask` and `list models --check`:
-//! `--model`, the cache, rate limits, timeouts and default generation options.
+//! The model options shared by `run`, `bench`, `play`, `ask`, `list models --check` and the
+//! playground: `--model`, the cache, rate limits, timeouts and default generation options, and
+//! building the backend they describe.
 
-use crate::llm::cached::CachedLlm;
-use crate::llm::defaults::{RequestDefaults, WithDefaults};
-use crate::llm::ratelimit::Limits;
-use crate::llm::{BackendOptions, Llm, from_spec};
-use crate::store::cache::{CacheMode, ResponseCache};
-use anyhow::Context;
+use super::cached::CachedLlm;
+use super::defaults::{RequestDefaults, WithDefaults};
+use super::ratelimit::Limits;
+use super::{BackendOptions, Llm, LlmError, from_spec};
+use crate::store::cache::{CacheError, CacheMode, ResponseCache};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -73,19 +73,37 @@ impl Default for ModelOptions {
     }
 }
 
-fn seconds(s: f64, what: &str) -> anyhow::Result<Duration> {
-    Duration::try_from_secs_f64(s)
-        .map_err(|_| anyhow::anyhow!("{what} must be a positive number of seconds"))
+/// Why the options do not describe a usable backend.
+#[derive(Debug, thiserror::Error)]
+pub enum OptionsError {
+    #[error("{0} must be a positive number of seconds")]
+    Seconds(&'static str),
+    #[error("no cache directory for this user; give --cache-db FILE")]
+    NoCacheDir,
+    #[error(transparent)]
+    Model(#[from] LlmError),
+    #[error(transparent)]
+    Cache(#[from] CacheError),
+}
+
+fn seconds(s: f64, what: &'static str) -> Result<Duration, OptionsError> {
+    Duration::try_from_secs_f64(s).map_err(|_| OptionsError::Seconds(what))
+}
+
+/// Whether plan requests to this model carry a JSON schema without being asked: the embedded
+/// model always gets its actions' grammar, since it is too small to keep a format unaided.
+pub fn structured_by_default(spec: &str) -> bool {
+    spec.trim() == "local"
 }
 
 impl ModelOptions {
     /// Whether plan requests carry a JSON schema.
     pub fn wants_structured(&self) -> bool {
-        self.structured || self.spec().is_ok_and(|s| s == "local")
+        self.structured || structured_by_default(self.spec())
     }
 
     /// The backend options these flags give, with keys and endpoints from the environment.
-    pub fn backend_options(&self) -> anyhow::Result<BackendOptions> {
+    pub fn backend_options(&self) -> Result<BackendOptions, OptionsError> {
         let mut o = BackendOptions::default().with_env();
         o.timeout = seconds(self.timeout, "--timeout")?;
         o.connect_timeout = seconds(self.connect_timeout, "--connect-timeout")?;
@@ -98,25 +116,23 @@ impl ModelOptions {
     }
 
     /// `--cache-db`, or responses.sqlite in the user's cache directory.
-    pub fn cache_path(&self) -> anyhow::Result<PathBuf> {
-        if let Some(p) = &self.cache_db {
-            return Ok(p.clone());
+    pub fn cache_path(&self) -> Result<PathBuf, OptionsError> {
+        match &self.cache_db {
+            Some(p) => Ok(p.clone()),
+            None => crate::paths::response_cache().ok_or(OptionsError::NoCacheDir),
         }
-        let dirs = directories::ProjectDirs::from("", "", "infoseeker")
-            .context("no cache directory for this user; give --cache-db FILE")?;
-        Ok(dirs.cache_dir().join("responses.sqlite"))
     }
 
     /// The model spec: `--model`, or the embedded model (`local`), which needs no key and no
     /// network once fetched. Hosted models are never chosen silently: they cost money.
-    pub fn spec(&self) -> anyhow::Result<&str> {
-        Ok(self.model.as_deref().unwrap_or("local"))
+    pub fn spec(&self) -> &str {
+        self.model.as_deref().unwrap_or("local")
     }
 
     /// The backend for `--model`, behind the cache (unless `--cache off`, or replay/scripted,
     /// which are exact already) and the default generation options. What a person should know
     /// about the cache file (responses of an earlier version) is printed on stderr.
-    pub fn build(&self) -> anyhow::Result<Arc<dyn Llm>> {
+    pub fn build(&self) -> Result<Arc<dyn Llm>, OptionsError> {
         let (llm, notices) = self.build_with_notices()?;
         for n in notices {
             eprintln!("note: {n}");
@@ -126,8 +142,8 @@ impl ModelOptions {
 
     /// [`ModelOptions::build`], handing the notices to the caller instead of printing them
     /// (the playground owns the terminal).
-    pub fn build_with_notices(&self) -> anyhow::Result<(Arc<dyn Llm>, Vec<String>)> {
-        let spec = self.spec()?;
+    pub fn build_with_notices(&self) -> Result<(Arc<dyn Llm>, Vec<String>), OptionsError> {
+        let spec = self.spec();
         let mut llm = from_spec(spec, &self.backend_options()?)?;
         let mut notices = Vec::new();
         let recorded = spec.starts_with("replay:") || spec.starts_with("scripted:");

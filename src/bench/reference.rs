@@ -1,8 +1,8 @@
 //! The reference figures per configuration: what it costs not to know (the reference agent's
 //! steps beside the optimal steps under known dynamics) and how much there is to know (bits).
 
-use super::IdealObserver;
 use crate::agent::{AgentKind, EpisodeSpec, run_episode};
+use crate::bayes::IdealObserver;
 use crate::env::{Env, TaskId};
 use crate::trace::Event;
 
@@ -41,7 +41,7 @@ pub async fn reference_row(
         row.optimal_steps += env.solve().map_or(0, |p| p.len()) as f64;
         row.prior_bits += IdealObserver::new(&env).belief().entropy_bits();
         let mut spec = EpisodeSpec::new(task, i, AgentKind::Bayes);
-        spec.observer = crate::agent::observer::for_task(task, i);
+        spec.observer = crate::bayes::observer::for_task(task, i);
         let r = run_episode(spec).await?;
         row.successes += usize::from(r.summary.success);
         row.bayes_steps += f64::from(r.summary.steps);
