@@ -2,43 +2,25 @@
 //! every family, each failure path, Algorithm 1's history rule, determinism and replay.
 
 use infoseeker::agent::{AgentConfig, AgentKind, EpisodeSpec, Limits, run_episode};
-use infoseeker::env::{Env, TaskId};
+use infoseeker::env::TaskId;
 use infoseeker::llm::scripted::ScriptedLlm;
 use infoseeker::llm::{Llm, LlmError};
 use infoseeker::trace::{Event, NoteKind, Phase, StopReason};
 use serde_json::json;
 use std::sync::Arc;
 
+#[path = "support/scripts.rs"]
+mod scripts;
+use scripts::{
+    VARIANTS, Variant, adaplanner_solutions, inputs, plan_answer, probe, python_call, solution,
+};
+
 /// Every configuration: each agent must reach a verdict (here, success) on all eleven.
 const TASKS: [TaskId; 11] = TaskId::ALL;
-
-/// A state-preserving probe for the seeking plan.
-fn probe(task: TaskId) -> &'static str {
-    match task.family() {
-        infoseeker::env::Family::Arm => "Check",
-        infoseeker::env::Family::Nav => "check",
-        infoseeker::env::Family::Paint => "Check A",
-        _ => "check inventory",
-    }
-}
-
-fn solution(task: TaskId, index: usize) -> Vec<String> {
-    Env::open(task, index)
-        .unwrap()
-        .solve()
-        .expect("certified instances are solvable")
-}
 
 fn seek_answer(task: TaskId) -> String {
     json!({"Reasoning": "probe first", "Steps": [{"Goal": "look", "Action Plan": [probe(task)]}]})
         .to_string()
-}
-
-fn plan_answer(key: &str, plan: &[String]) -> String {
-    format!(
-        "Here you go:\n```json\n{}\n```",
-        json!({"Reasoning": "use what was learned", key: plan})
-    )
 }
 
 async fn run(spec: EpisodeSpec) -> infoseeker::agent::EpisodeResult {
@@ -301,36 +283,54 @@ async fn react_gets_at_most_two_calls_per_step() {
     );
 }
 
-/// A model that takes its time, for the wall-clock budget.
-struct Slow(ScriptedLlm);
+/// A model that answers its first calls at once and never answers the next one.
+struct Stalls(ScriptedLlm, usize);
 
 #[async_trait::async_trait]
-impl Llm for Slow {
+impl Llm for Stalls {
     fn name(&self) -> String {
-        "slow".into()
+        "stalls".into()
     }
     async fn complete(
         &self,
         r: &infoseeker::llm::Request,
         s: Option<&infoseeker::llm::TokenSink>,
     ) -> Result<infoseeker::llm::Response, LlmError> {
-        tokio::time::sleep(std::time::Duration::from_millis(40)).await;
+        if self.0.requests().len() >= self.1 {
+            std::future::pending::<()>().await;
+        }
         self.0.complete(r, s).await
     }
 }
 
 #[tokio::test]
-async fn wall_clock_budget_stops_the_episode() {
+async fn the_wall_clock_budget_cuts_a_model_call_in_flight() {
     let task = TaskId::ArmBasic;
-    let answers: Vec<String> = (0..100)
+    let answers: Vec<String> = (0..2)
         .map(|_| plan_answer("Solution Plan", &["Check".to_string()]))
         .collect();
     let mut spec = EpisodeSpec::new(task, 0, AgentKind::Vanilla);
-    spec.llm = Some(Arc::new(Slow(ScriptedLlm::new(answers))));
-    spec.limits.wall_clock = Some(std::time::Duration::from_millis(150));
+    spec.llm = Some(Arc::new(Stalls(ScriptedLlm::new(answers), 2)));
+    let budget = std::time::Duration::from_millis(300);
+    spec.limits.wall_clock = Some(budget);
+    // The third call never returns: only the budget can end the episode.
     let r = run(spec).await;
     assert_eq!(r.summary.stop, StopReason::WallClock);
-    assert!(r.summary.llm_calls < 100);
+    assert_eq!(r.summary.llm_calls, 3);
+    assert!(u128::from(r.summary.wall_ms) >= budget.as_millis());
+    let last_call = r.events.iter().rev().find_map(|e| match e {
+        Event::Llm {
+            response, error, ..
+        } => Some((response.is_none(), error.clone())),
+        _ => None,
+    });
+    assert_eq!(
+        last_call,
+        Some((
+            true,
+            Some("the wall-clock budget ran out during the call".to_string())
+        ))
+    );
 }
 
 #[tokio::test]
@@ -401,77 +401,109 @@ fn recorded_answers(events: &[Event]) -> Vec<String> {
         .collect()
 }
 
-#[tokio::test]
-async fn same_answers_same_trace_and_replay_from_every_event() {
-    let task = TaskId::NavPerturbed;
-    let plan = solution(task, 0);
-    let answers = vec![
-        seek_answer(task),
-        "the controls look fine".to_string(),
-        plan_answer("Solution Plan", &["pick up".to_string()]),
-        seek_answer(task),
-        "the ball is not here".to_string(),
-        plan_answer("Solution Plan", &plan),
-    ];
-    let dir = tempfile::tempdir().unwrap();
-    let mut traces = Vec::new();
-    for i in 0..2 {
-        let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, answers.clone());
-        spec.trace_path = Some(dir.path().join(format!("t{i}.jsonl")));
-        let r = run(spec).await;
-        traces.push(infoseeker::trace::read(&r.trace_path.unwrap()).unwrap());
-    }
-    assert_eq!(
-        strip_times(&traces[0]),
-        strip_times(&traces[1]),
-        "byte-identical but for timestamps"
-    );
-    let recorded = &traces[0];
-    let body = recorded.len() - 2; // events between header and summary
-    for upto in 0..=body {
-        let replayed_calls = recorded[1..=upto]
-            .iter()
-            .filter(|e| matches!(e, Event::Llm { .. }))
-            .count();
-        let rest: Vec<String> = recorded_answers(recorded)
-            .into_iter()
-            .skip(replayed_calls)
-            .collect();
-        let (mut spec, _) = spec_with(task, AgentKind::Infoseeker, rest);
-        spec.replay = Some((recorded.clone(), upto));
-        let r = run(spec).await;
-        let (got, want) = (strip_times(&r.events), strip_times(recorded));
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert_eq!(g, w, "replay of {upto} events then live: event {i} differs");
+/// The episode of a variant on `task`, replaying `replay` first when given; its model (when
+/// it has one) answers `answers`, its person types `answers`. A replay that does not match
+/// the recording fails the test with the runner's words.
+async fn episode_of(
+    v: &Variant,
+    task: TaskId,
+    answers: Vec<String>,
+    replay: Option<(Vec<Event>, usize)>,
+) -> (infoseeker::agent::EpisodeResult, Option<Arc<ScriptedLlm>>) {
+    let mut spec = EpisodeSpec::new(task, 0, v.agent);
+    spec.config = v.config();
+    spec.observer = infoseeker::bayes::observer::for_task(task, 0);
+    spec.replay = replay;
+    let mut llm = None;
+    match v.agent {
+        AgentKind::Scripted => spec.config.script = inputs(v, task),
+        AgentKind::Human => {
+            let (tx, rx) = tokio::sync::mpsc::channel(answers.len().max(1));
+            for line in answers {
+                tx.send(line).await.unwrap();
+            }
+            spec.human = Some(rx);
         }
-        assert_eq!(got.len(), want.len(), "replay of {upto} events then live");
+        AgentKind::Bayes => {}
+        _ => {
+            let l = Arc::new(ScriptedLlm::new(answers));
+            spec.llm = Some(l.clone() as Arc<dyn Llm>);
+            llm = Some(l);
+        }
     }
+    let result = run_episode(spec)
+        .await
+        .unwrap_or_else(|e| panic!("{} on {task}: {e}", v.name()));
+    (result, llm)
 }
 
-/// The Python call for one action of the solution plan (the API of prompts/adaplanner/api_*).
-fn python_call(action: &str) -> String {
-    let w: Vec<&str> = action.split_whitespace().collect();
-    let q = |s: &str| format!("\"{s}\"");
-    match w.as_slice() {
-        ["Move", x, y] => format!("agent.move({x}, {y})"),
-        ["Add", t, "to", c] => format!("agent.add({}, {})", q(t), q(c)),
-        ["Clean", c] => format!("agent.clean({})", q(c)),
-        ["pick", "up"] => "agent.pick_up()".to_string(),
-        ["pick", "up", c, "from", "stack", n] => format!("agent.pick_up({}, {n})", q(c)),
-        ["pick", "up", c, "from", "inventory"] => format!("agent.pick_up({}, \"inventory\")", q(c)),
-        ["place", c, "on", "stack", n] => format!("agent.place({}, {n})", q(c)),
-        ["place", c, "in", "inventory"] => format!("agent.place({}, \"inventory\")", q(c)),
-        [dir] => format!("agent.{dir}()"),
-        _ => panic!("no Python call for {action}"),
-    }
+/// The lines a person typed, in order, from a recording.
+fn typed_lines(events: &[Event]) -> Vec<String> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Action { action, .. } | Event::Meta { action, .. } => Some(action.clone()),
+            _ => None,
+        })
+        .collect()
 }
 
-fn probe_call(task: TaskId) -> &'static str {
-    match task.family() {
-        infoseeker::env::Family::Arm => "agent.check()",
-        infoseeker::env::Family::Nav => "agent.check()",
-        infoseeker::env::Family::Paint => "agent.check(\"A\")",
-        _ => "agent.check_inventory()",
+#[tokio::test]
+async fn every_agent_forks_from_every_event_with_the_replayed_prefix_as_recorded() {
+    for task in [TaskId::ArmPerturbed, TaskId::NavPerturbed] {
+        for v in &VARIANTS {
+            let who = format!("{} on {task}", v.name());
+            // Record twice: the same inputs give the same trace, times aside.
+            let (recorded, _) = episode_of(v, task, inputs(v, task), None).await;
+            let (again, _) = episode_of(v, task, inputs(v, task), None).await;
+            assert_eq!(
+                strip_times(&recorded.events),
+                strip_times(&again.events),
+                "{who}: same inputs, same trace"
+            );
+            let s = &recorded.summary;
+            assert!(s.success, "{who}: {s:?}");
+            // Agents that plan more than once get there after a failed attempt.
+            let replans = !matches!(
+                v.agent,
+                AgentKind::React | AgentKind::Human | AgentKind::Scripted | AgentKind::Bayes
+            );
+            assert!(!replans || s.attempts >= 2, "{who}: {s:?}");
+            let recorded = recorded.events;
+            let want = strip_times(&recorded);
+            let body = recorded.len() - 2; // the events between header and summary
+            for upto in 0..=body {
+                let prefix = &recorded[1..=upto];
+                let replayed_calls = prefix
+                    .iter()
+                    .filter(|e| matches!(e, Event::Llm { .. }))
+                    .count();
+                let rest: Vec<String> = match v.agent {
+                    AgentKind::Human => typed_lines(&recorded)
+                        .into_iter()
+                        .skip(typed_lines(prefix).len())
+                        .collect(),
+                    _ => recorded_answers(&recorded)
+                        .into_iter()
+                        .skip(replayed_calls)
+                        .collect(),
+                };
+                let (forked, llm) = episode_of(v, task, rest, Some((recorded.clone(), upto))).await;
+                let got = strip_times(&forked.events);
+                for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert_eq!(g, w, "{who}, fork after {upto} events: event {i} differs");
+                }
+                assert_eq!(got.len(), want.len(), "{who}, fork after {upto} events");
+                // The replayed calls came from the recording, not from the model.
+                if let Some(llm) = llm {
+                    assert_eq!(
+                        llm.requests().len(),
+                        recorded_answers(&recorded).len() - replayed_calls,
+                        "{who}, fork after {upto} events: live calls"
+                    );
+                }
+            }
+        }
     }
 }
 
@@ -479,18 +511,7 @@ fn probe_call(task: TaskId) -> &'static str {
 async fn adaplanner_refines_from_the_failed_step_on_every_family() {
     for task in TASKS {
         let plan = solution(task, 0);
-        let first = format!(
-            "```python\ndef solution(agent, start_from=1):\n    if start_from <= 1:\n        # [Step 1] look\n        observation = {}\n    if start_from <= 2:\n        # [Step 2] a wrong expectation\n        assert False, f'ERROR in [Step 2]: not what I expected'\n```",
-            probe_call(task)
-        );
-        let body: String = plan
-            .iter()
-            .map(|a| format!("        {}\n", python_call(a)))
-            .collect();
-        let second = format!(
-            "def solution(agent, start_from=1):\n    if start_from <= 1:\n        # [Step 1] look\n        observation = {}\n    if start_from <= 2:\n        # [Step 2] do it\n{body}",
-            probe_call(task)
-        );
+        let (first, second) = adaplanner_solutions(task, &plan);
         // The first solution, the syntax check's verdict, the fix, and where the fix starts.
         let answers = vec![
             first.clone(),
@@ -677,5 +698,114 @@ fn run_prints_the_success_phase_in_its_summary_line_and_transcript() {
         last.starts_with("Success")
             && last.ends_with("goal reached during an information-seeking plan"),
         "{last}"
+    );
+}
+
+#[tokio::test]
+async fn every_baseline_takes_the_uncertain_prompt() {
+    let sentence = infoseeker::prompt::PromptSet::builtin()
+        .text("common/uncertainty")
+        .unwrap()
+        .trim()
+        .to_string();
+    assert!(!sentence.is_empty());
+    let task = TaskId::PaintWronglabel;
+    let baselines: Vec<AgentKind> = AgentKind::ALL
+        .into_iter()
+        .filter(|a| a.is_baseline())
+        .collect();
+    assert_eq!(baselines.len(), 6);
+    for agent in baselines {
+        for on in [false, true] {
+            let v = Variant {
+                agent,
+                switches: if on { &["--uncertain-prompt"] } else { &[] },
+            };
+            let (r, llm) = episode_of(&v, task, inputs(&v, task), None).await;
+            assert!(r.summary.success, "{}: {:?}", v.name(), r.summary);
+            let first = &llm.expect("a model").requests()[0].messages[0].content;
+            assert_eq!(first.contains(&sentence), on, "{}", v.name());
+        }
+    }
+}
+
+#[tokio::test]
+async fn keep_insights_carries_insights_across_attempts() {
+    let task = TaskId::ArmPerturbed;
+    for keep in [false, true] {
+        let v = Variant {
+            agent: AgentKind::Infoseeker,
+            switches: if keep { &["--keep-insights"] } else { &[] },
+        };
+        let (r, llm) = episode_of(&v, task, inputs(&v, task), None).await;
+        assert!(
+            r.summary.success && r.summary.attempts == 2,
+            "{:?}",
+            r.summary
+        );
+        let sent = llm.expect("a model").requests();
+        let plan_of_attempt_2 = &sent.last().unwrap().messages[0].content;
+        assert!(plan_of_attempt_2.contains("- insight of attempt 2"));
+        assert_eq!(
+            plan_of_attempt_2.contains("- insight of attempt 1"),
+            keep,
+            "keep_insights = {keep}"
+        );
+    }
+}
+
+#[tokio::test]
+async fn no_seek_and_no_extract_give_the_ablations_without_those_phases() {
+    let task = TaskId::NavPerturbed;
+    let templates = |switches: &'static [&'static str]| async move {
+        let v = Variant {
+            agent: AgentKind::Infoseeker,
+            switches,
+        };
+        let (r, _) = episode_of(&v, task, inputs(&v, task), None).await;
+        assert!(r.summary.success, "{}: {:?}", v.name(), r.summary);
+        r.events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Llm { template, .. } => Some(template.clone()),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    let per_attempt = |t: &[&str]| -> Vec<String> {
+        t.iter()
+            .chain(t)
+            .map(|s| format!("infoseeker/{s}"))
+            .collect()
+    };
+    let full = templates(&[]).await;
+    assert_eq!(
+        full,
+        [
+            "infoseeker/seek_first",
+            "infoseeker/extract",
+            "infoseeker/plan",
+            "infoseeker/seek_again",
+            "infoseeker/extract",
+            "infoseeker/plan"
+        ]
+    );
+    assert_eq!(
+        templates(&["--no-extract"]).await,
+        [
+            "infoseeker/seek_first",
+            "infoseeker/plan",
+            "infoseeker/seek_again",
+            "infoseeker/plan"
+        ]
+    );
+    // Without seeking the first attempt has no history to extract from.
+    assert_eq!(
+        templates(&["--no-seek"]).await,
+        ["infoseeker/plan", "infoseeker/extract", "infoseeker/plan"]
+    );
+    assert_eq!(
+        templates(&["--no-seek", "--no-extract"]).await,
+        per_attempt(&["plan"])
     );
 }

@@ -1,6 +1,10 @@
 //! The evaluator end to end: batch runs over all eleven configurations checked against the
-//! store and the report, shards that merge back into the whole, Ctrl-C once and twice, and a
+//! store and the report, shards that merge back into the whole, Ctrl-C once and twice (the
+//! pool's channel, and real SIGINTs to a `bench` process whose model calls are held), and a
 //! `bench` process killed with SIGKILL that resumes without losing or repeating an episode.
+
+#[path = "support/held_model.rs"]
+mod held_model;
 
 use infoseeker::agent::{AgentConfig, AgentKind};
 use infoseeker::bench::exec::{EpisodeSetup, episode_spec};
@@ -569,4 +573,165 @@ async fn a_model_driven_agent_records_its_calls_and_tokens_under_its_model() {
     let md = build(&load(&[&db]).unwrap()).markdown();
     assert!(md.contains("| vanilla | scripted | N_max 2 |"), "{md}");
     assert!(md.contains("| attempt budget |"));
+}
+
+/// A `bench` process over six vanilla episodes, two at a time, against `model`.
+struct HeldBench {
+    child: std::process::Child,
+    stderr: std::sync::mpsc::Receiver<String>,
+}
+
+impl HeldBench {
+    fn start(db: &Path, model: &str) -> HeldBench {
+        let mut child = Command::new(BIN)
+            .args(["bench", "--tasks", "arm/basic", "--agents", "vanilla"])
+            .args(["--model", model, "--cache", "off", "--retries", "0"])
+            .args([
+                "--instances",
+                "0-5",
+                "--concurrency",
+                "2",
+                "--max-attempts",
+                "1",
+            ])
+            .args(["--no-observer", "--quiet", "--db"])
+            .arg(db)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let err = child.stderr.take().unwrap();
+        let (tx, stderr) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        HeldBench { child, stderr }
+    }
+
+    /// Sends SIGINT to this process, as Ctrl-C in its terminal would.
+    fn interrupt(&self) {
+        let status = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+
+    /// Waits (bounded) for a line of stderr that starts with `start`.
+    fn said(&self, start: &str) -> String {
+        loop {
+            match self.stderr.recv_timeout(std::time::Duration::from_secs(60)) {
+                Ok(line) if line.starts_with(start) => return line,
+                Ok(_) => {}
+                Err(e) => panic!("bench never said {start:?}: {e}"),
+            }
+        }
+    }
+
+    /// Waits (bounded) for the process to end; its status and stdout.
+    fn end(mut self) -> (std::process::ExitStatus, String) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while self.child.try_wait().unwrap().is_none() {
+            if std::time::Instant::now() > deadline {
+                let _ = self.child.kill();
+                panic!("bench did not end");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let out = self.child.wait_with_output().unwrap();
+        (out.status, String::from_utf8(out.stdout).unwrap())
+    }
+}
+
+/// The files under `dir`, at any depth (none when it does not exist).
+fn trace_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).into_iter().flatten() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            files.extend(trace_files(&path));
+        } else {
+            files.push(path);
+        }
+    }
+    files
+}
+
+#[test]
+fn sigint_once_lets_running_episodes_finish_and_twice_abandons_them_leaving_nothing_half_written() {
+    // Every answer is a one-action plan that does not reach the goal: one call per episode.
+    let answer = r#"{"Reasoning": "look first", "Solution Plan": ["Check"]}"#;
+    let dir = tempfile::tempdir().unwrap();
+
+    // Once: the two running episodes finish and are stored; the other four never start.
+    let model = held_model::HeldModel::start(answer);
+    let db = dir.path().join("once.db");
+    let bench = HeldBench::start(&db, &model.spec);
+    model.wait_for(2);
+    bench.interrupt();
+    let said = bench.said("Interrupted:");
+    assert!(said.contains("waiting for the 2 running"), "{said}");
+    model.release(100);
+    let (status, stdout) = bench.end();
+    assert!(!status.success(), "an interrupted run is not complete");
+    assert!(
+        stdout.contains("6 episodes planned: 0 already finished, 2 finished now (0 successes), 0 model errors, 0 errors, 0 abandoned, 4 not started"),
+        "{stdout}"
+    );
+    assert_eq!(model.arrived(), 2, "no episode started after the interrupt");
+    let stored = rows(&db);
+    assert_eq!(stored.len(), 2);
+    assert!(stored.iter().all(|r| r.status == FINISHED
+        && r.stop.as_deref() == Some("attempt_budget")
+        && r.llm_calls == Some(1)));
+    let traces = trace_files(&dir.path().join("once-traces"));
+    assert_eq!(traces.len(), 2, "{traces:?}");
+    for t in &traces {
+        assert!(
+            matches!(trace::read(t).unwrap().last(), Some(Event::Summary(_))),
+            "{} is whole",
+            t.display()
+        );
+    }
+
+    // Twice: the two running episodes are abandoned; no row, no trace, the store intact.
+    let model = held_model::HeldModel::start(answer);
+    let db = dir.path().join("twice.db");
+    let bench = HeldBench::start(&db, &model.spec);
+    model.wait_for(2);
+    bench.interrupt();
+    bench.said("Interrupted:");
+    bench.interrupt();
+    bench.said("Second interrupt:");
+    let (status, stdout) = bench.end();
+    assert!(!status.success());
+    assert!(
+        stdout.contains(
+            "0 finished now (0 successes), 0 model errors, 0 errors, 2 abandoned, 4 not started"
+        ),
+        "{stdout}"
+    );
+    assert_eq!(rows(&db).len(), 0, "abandoned episodes are not stored");
+    let check: String = rusqlite::Connection::open(&db)
+        .unwrap()
+        .query_row("PRAGMA integrity_check", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(check, "ok");
+    let traces = trace_files(&dir.path().join("twice-traces"));
+    assert!(traces.is_empty(), "half-written traces left: {traces:?}");
+
+    // The same command again runs all six, each once.
+    model.release(100);
+    let (status, stdout) = HeldBench::start(&db, &model.spec).end();
+    assert!(status.success(), "{stdout}");
+    assert!(
+        stdout.contains("0 already finished, 6 finished now"),
+        "{stdout}"
+    );
+    assert_eq!(rows(&db).len(), 6);
+    assert_eq!(model.arrived(), 2 + 6);
 }

@@ -1,8 +1,8 @@
 //! The embedded model end to end: tokenizer ids against reference encodings, deterministic
 //! seeded generation, schema-constrained answers that parse, streaming and cancellation.
 //!
-//! Needs the model file (`.ci/run` fetches it; `INFOSEEKER_MODEL` or the cache directory);
-//! without it every test prints a notice and passes.
+//! Needs the model file (`.ci/run` fetches it; `INFOSEEKER_MODEL` or the cache directory):
+//! without it each test fails under `CI=true` and is skipped, saying why, elsewhere.
 
 use infoseeker::llm::local::{LocalLlm, default_model_path};
 use infoseeker::llm::{Llm, Message, Request};
@@ -10,25 +10,27 @@ use serde_json::{Value, json};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
+#[path = "support/prereq.rs"]
+mod prereq;
+
 /// The model, loaded once, and a guard that runs the tests one at a time (they share its
-/// prompt cache, and the reuse test must see its own prompt there).
+/// prompt cache, and the reuse test must see its own prompt there). `None` (the test is
+/// skipped) only where the model file is missing outside CI.
 fn llm() -> Option<(MutexGuard<'static, ()>, &'static LocalLlm)> {
-    static LLM: OnceLock<Option<LocalLlm>> = OnceLock::new();
+    static LLM: OnceLock<LocalLlm> = OnceLock::new();
     static TURN: Mutex<()> = Mutex::new(());
+    let path = default_model_path().ok().filter(|p| p.is_file());
+    let missing = path.is_none().then(|| {
+        "the embedded model is not installed (run `infoseeker model fetch`, or set \
+         INFOSEEKER_MODEL to the GGUF file)"
+            .to_string()
+    });
+    if !prereq::available(missing) {
+        return None;
+    }
+    let path = path?;
     let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
-    let llm = LLM.get_or_init(|| {
-        let path = default_model_path().ok().filter(|p| p.is_file());
-        match path {
-            Some(p) => Some(LocalLlm::load(&p).expect("the model file loads")),
-            None => {
-                eprintln!(
-                    "NOTICE: the embedded model is not installed (run `infoseeker model fetch`); skipping"
-                );
-                None
-            }
-        }
-    })
-    .as_ref()?;
+    let llm = LLM.get_or_init(|| LocalLlm::load(&path).expect("the model file loads"));
     Some((turn, llm))
 }
 

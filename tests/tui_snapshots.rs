@@ -1,13 +1,16 @@
-//! Snapshots of the playground's frame (ratatui TestBackend + insta): every pane for every
-//! family that has landed, at 80×24 and 200×50, the overlays, the too-small screen, NO_COLOR,
-//! and model text full of escape sequences drawn inert.
+//! Snapshots of the playground's frame (ratatui TestBackend + insta) after real episodes: the
+//! runner with a scripted model and the ideal observer sends its updates (the finished one
+//! included) to the app as in the playground. Every pane of every family at 80×24 and 200×50,
+//! a failed episode, the overlays, the too-small screen, NO_COLOR, and model text full of
+//! escape sequences drawn inert.
 
-use infoseeker::agent::{AgentConfig, AgentKind, Update};
+use infoseeker::agent::{AgentConfig, AgentKind, EpisodeSpec, Update, run_episode};
 use infoseeker::env::{Env, TaskId};
-use infoseeker::llm::{Request, Response, Usage};
-use infoseeker::prompt::PromptSet;
-use infoseeker::trace::{Event, Header, NoteKind, Phase, StopReason, Summary};
-use infoseeker::tui::app::{App, Setup};
+use infoseeker::llm::Llm;
+use infoseeker::llm::scripted::ScriptedLlm;
+use infoseeker::prompt::{BUILTIN, PromptSet};
+use infoseeker::trace::{Event, NoteKind, Phase};
+use infoseeker::tui::app::{App, RunState, Setup};
 use infoseeker::tui::event::AppEvent;
 use infoseeker::tui::glyphs::Glyphs;
 use infoseeker::tui::theme::Theme;
@@ -16,33 +19,8 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use ratatui::style::Color;
-
-fn response(text: &str) -> Response {
-    Response {
-        text: text.to_string(),
-        usage: Usage {
-            tokens_in: 420,
-            tokens_out: 37,
-        },
-        finish_reason: Some("stop".into()),
-        latency_ms: 12,
-        cached: false,
-        retries: 0,
-        cost_usd: None,
-        warnings: Vec::new(),
-    }
-}
-
-fn llm(phase: Phase, template: &str, prompt: &str, answer: &str) -> Event {
-    Event::Llm {
-        phase,
-        attempt: 1,
-        template: template.to_string(),
-        request: Request::user(prompt),
-        response: Some(response(answer)),
-        error: None,
-    }
-}
+use serde_json::json;
+use std::sync::Arc;
 
 fn note(phase: Phase, kind: NoteKind, text: &str) -> Event {
     Event::Note {
@@ -53,123 +31,94 @@ fn note(phase: Phase, kind: NoteKind, text: &str) -> Event {
     }
 }
 
-/// A plausible InfoSeeker episode on a real instance: two probes, insights, the solver's plan
-/// executed for real, an observer report after every step.
-fn episode(task: TaskId) -> Vec<Event> {
-    let mut env = Env::open(task, 0).unwrap_or_else(|e| panic!("{e}"));
-    let plan = env.solve().unwrap_or_default();
-    let probe = env
-        .action_forms()
-        .iter()
-        .find(|f| !f.contains('<') && !f.eq_ignore_ascii_case("help"))
-        .map(|f| f.to_string())
-        .unwrap_or_else(|| "Help".to_string());
-    let mut events = vec![
-        Event::Header(Header {
-            suite: "v1".into(),
-            task: task.as_str().into(),
-            instance: 0,
-            agent: "infoseeker".into(),
-            agent_config: Default::default(),
-            model: "scripted".into(),
-            prompt_hashes: Default::default(),
-            program_version: "0.1.0".into(),
-            max_steps: 100,
-            max_attempts: 20,
-            wall_clock_ms: None,
-            seed: None,
-            repeat: 0,
-            started_at: String::new(),
-        }),
-        Event::Attempt { n: 1 },
-        llm(
-            Phase::Seek,
-            "infoseeker/seek_first",
-            "Seek what you do not know.",
-            "{\"Reasoning\": \"probe first\"}",
-        ),
-        note(
-            Phase::Seek,
-            NoteKind::Reasoning,
-            "Something may be hidden; probe before planning.",
-        ),
-        note(
-            Phase::Seek,
-            NoteKind::StepGoal,
-            "Find out how the state answers a probe.",
-        ),
-    ];
-    let mut step = 0;
-    let mut hyps = 64usize;
-    let mut act = |events: &mut Vec<Event>, env: &mut Env, phase: Phase, a: &str| {
-        let o = env.step(a);
-        step += 1;
-        events.push(Event::Action {
-            phase,
-            attempt: 1,
-            step,
-            action: a.to_string(),
-            observation: o.observation,
-            ok: o.ok,
-            goal_reached: o.goal_reached,
-        });
-        let before = hyps;
-        hyps = (hyps / 4).max(1);
-        events.push(Event::Belief {
-            step,
-            hypotheses: hyps,
-            entropy_bits: (hyps as f64).log2(),
-            bits_learned: (before as f64).log2() - (hyps as f64).log2(),
-        });
-        o.goal_reached
-    };
-    let first = plan.first().cloned().unwrap_or_else(|| probe.clone());
-    act(&mut events, &mut env, Phase::Seek, &probe);
-    act(&mut events, &mut env, Phase::Seek, &first);
-    env.reset();
-    events.push(Event::Reset { attempt: 1 });
-    events.push(llm(
-        Phase::Extract,
-        "infoseeker/extract",
-        "What did you learn?",
-        "{}",
-    ));
-    events.push(note(
-        Phase::Extract,
-        NoteKind::Insights,
-        "The probes show what the description leaves out; plan with it.",
-    ));
-    events.push(llm(Phase::Plan, "infoseeker/plan", "Plan now.", "{}"));
-    events.push(note(Phase::Plan, NoteKind::Plan, &plan.join("\n")));
-    let mut success = false;
-    for a in &plan {
-        if act(&mut events, &mut env, Phase::Plan, a) {
-            success = true;
-            break;
-        }
+/// The prompts of the harness: each template is its name and its required placeholders, so
+/// the frames show real rendered requests but do not change when the shipped wording does.
+fn harness_prompts() -> PromptSet {
+    let mut set = PromptSet::builtin();
+    for spec in BUILTIN {
+        let fields: String = spec
+            .required
+            .iter()
+            .map(|p| format!("{p}: {{{p}}}\n"))
+            .collect();
+        set.set(spec.name, format!("[{}]\n{fields}", spec.name))
+            .unwrap_or_else(|e| panic!("{e}"));
     }
-    events.push(Event::Summary(Summary {
-        success,
-        steps: step,
-        attempts: 1,
-        llm_calls: 3,
-        tokens_in: 1260,
-        tokens_out: 111,
-        wall_ms: 5,
-        stop: if success {
-            StopReason::Success
-        } else {
-            StopReason::AgentEnded
-        },
-        cost_usd: None,
-        bits_per_step: None,
-        failure: None,
-        success_phase: None,
-    }));
-    events
+    set
 }
 
-fn app_for(task: TaskId, glyphs: Glyphs, theme: Theme) -> App {
+/// The answers of a scripted InfoSeeker episode on instance 0 of `task`: a seeking plan (a
+/// probe, then the first action of the solver's plan unless that alone wins), insights, and a
+/// task plan that reaches the goal from where seeking left the environment, or (`fail`) one
+/// that does not.
+fn answers(task: TaskId, fail: bool) -> Vec<String> {
+    use infoseeker::env::Family;
+    let mut env = Env::open(task, 0).unwrap_or_else(|e| panic!("{e}"));
+    let first = env.solve().unwrap_or_default().remove(0);
+    let probe = match task.family() {
+        Family::Arm => "Check",
+        Family::Nav => "check",
+        Family::Paint => "Check A",
+        Family::StackSingle | Family::StackMultiple => "check inventory",
+    };
+    env.step(probe);
+    let mut seek = vec![probe.to_string()];
+    // The first action of the solution too, unless it alone reaches the goal.
+    let mut tried = env.clone();
+    if !tried.step(&first).goal_reached {
+        env = tried;
+        seek.push(first);
+    }
+    let plan = if fail {
+        vec![seek[0].clone()]
+    } else {
+        env.solve_from().unwrap_or_default()
+    };
+    vec![
+        json!({"Reasoning": "Something may be hidden; probe before planning.", "Steps": [
+            {"Goal": "Find out how the state answers a probe.", "Action Plan": seek}
+        ]})
+        .to_string(),
+        "- The probes show what the description leaves out; plan with it.".to_string(),
+        json!({"Reasoning": "Use what the probes showed.", "Solution Plan": plan}).to_string(),
+    ]
+}
+
+/// Runs the episode for real (runner, Ctx, scripted model, ideal observer) and returns every
+/// update it sent, in order, ending with the finished one.
+fn episode_updates(task: TaskId, fail: bool) -> Vec<Update> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+    let mut spec = EpisodeSpec::new(task, 0, AgentKind::Infoseeker);
+    spec.llm = Some(Arc::new(ScriptedLlm::new(answers(task, fail))) as Arc<dyn Llm>);
+    spec.prompts = harness_prompts();
+    spec.observer = infoseeker::bayes::observer::for_task(task, 0);
+    spec.updates = Some(tx);
+    if fail {
+        spec.limits.max_attempts = 1;
+    }
+    let result = rt
+        .block_on(run_episode(spec))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        result.summary.success, !fail,
+        "{task}: {:?}",
+        result.summary
+    );
+    let mut updates = Vec::new();
+    while let Ok(u) = rx.try_recv() {
+        updates.push(u);
+    }
+    assert!(matches!(updates.last(), Some(Update::Finished(_))));
+    updates
+}
+
+/// The app after a whole episode of `task`, driven as the playground drives it: started, then
+/// every update the runner sent, then the episode's end.
+fn finished_app(task: TaskId, fail: bool, glyphs: Glyphs, theme: Theme) -> App {
     let setup = Setup {
         task,
         instance: 0,
@@ -177,17 +126,29 @@ fn app_for(task: TaskId, glyphs: Glyphs, theme: Theme) -> App {
         model: "scripted".into(),
         config: AgentConfig::default(),
     };
-    let mut app = App::new(setup, PromptSet::builtin(), theme, glyphs);
+    let mut app = App::new(setup, harness_prompts(), theme, glyphs);
     app.prompt_dir = None;
     let _ = app.start();
     let run = app.run;
-    for (index, event) in episode(task).into_iter().enumerate() {
-        app.handle(AppEvent::Episode {
-            run,
-            update: Update::Event { index, event },
-        });
+    let mut summary = None;
+    for update in episode_updates(task, fail) {
+        if let Update::Finished(s) = &update {
+            summary = Some(s.clone());
+        }
+        app.handle(AppEvent::Episode { run, update });
     }
+    let outcome = summary.ok_or_else(|| "no summary".to_string());
+    app.handle(AppEvent::Ended { run, outcome });
+    assert!(
+        matches!(&app.state, RunState::Finished(s) if s.success != fail),
+        "{task}: {:?}",
+        app.state
+    );
     app
+}
+
+fn app_for(task: TaskId, glyphs: Glyphs, theme: Theme) -> App {
+    finished_app(task, false, glyphs, theme)
 }
 
 fn dark() -> Theme {
@@ -205,17 +166,15 @@ fn key(app: &mut App, code: KeyCode) {
     app.handle(AppEvent::Key(KeyEvent::new(code, KeyModifiers::NONE)));
 }
 
-/// The families whose environments exist in this build.
-fn families() -> Vec<(&'static str, TaskId)> {
-    let all = [
+/// One configuration of each family.
+fn families() -> [(&'static str, TaskId); 5] {
+    [
         ("arm", TaskId::ArmPerturbed),
         ("nav", TaskId::NavPerturbed),
         ("paint", TaskId::PaintWronglabel),
         ("stack", TaskId::StackSinglePerturbed),
-    ];
-    all.into_iter()
-        .filter(|(_, t)| std::panic::catch_unwind(|| Env::open(*t, 0)).is_ok())
-        .collect()
+        ("stack_multiple", TaskId::StackMultiplePerturbed),
+    ]
 }
 
 #[test]
@@ -356,4 +315,92 @@ fn model_text_with_escape_sequences_is_drawn_inert() {
         assert!(text.contains(visible), "{visible} is not visible");
     }
     assert!(!text.contains("aGFjaw"), "the OSC 52 payload must not show");
+}
+
+/// The frame's text, one line per row.
+fn screen_text(t: &Terminal<TestBackend>) -> String {
+    let buf = t.backend().buffer();
+    let width = usize::from(buf.area.width);
+    let cells: Vec<&str> = buf.content().iter().map(|c| c.symbol()).collect();
+    cells
+        .chunks(width.max(1))
+        .map(|row| row.concat())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The ideal observer's "known K bits  left L bits" on the screen.
+fn known_and_left(screen: &str) -> (f64, f64) {
+    let re = regex::Regex::new(r"known (\d+\.\d+) bits  left (\d+\.\d+) bits")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let c = re
+        .captures(screen)
+        .unwrap_or_else(|| panic!("no observer figures on\n{screen}"));
+    let num = |i: usize| c[i].parse::<f64>().unwrap_or_else(|e| panic!("{e}"));
+    (num(1), num(2))
+}
+
+#[test]
+fn finished_episodes_show_their_end_and_the_ideal_observers_own_figures() {
+    // Hypotheses the README names: 121 arm offsets, the 8 symmetries of the square,
+    // 120 label permutations × 121 contaminations; the stacks' depend on the instance.
+    let priors = [
+        ("arm", Some(121f64.log2())),
+        ("nav", Some(8f64.log2())),
+        ("paint", Some((120.0f64 * 121.0).log2())),
+        ("stack", None),
+        ("stack_multiple", None),
+    ];
+    for ((name, task), (_, prior)) in families().into_iter().zip(priors) {
+        let mut app = app_for(task, Glyphs::UNICODE, dark());
+        let t = draw(&mut app, 200, 50);
+        let screen = screen_text(&t);
+        let status = screen
+            .lines()
+            .find(|l| l.contains(&format!("{task} #0")) && l.contains("tok "))
+            .unwrap_or_else(|| panic!("{name}: no status line in\n{screen}"));
+        assert!(status.contains("│ success"), "{name}: {status}");
+        assert!(!status.contains("running"), "{name}: {status}");
+        assert!(screen.contains("end: success after"), "{name}");
+        // What the observer knows plus what is left is its prior, whatever the steps taught.
+        let (known, left) = known_and_left(&screen);
+        let first = app.events.iter().find_map(|e| match e {
+            Event::Belief {
+                entropy_bits,
+                bits_learned,
+                ..
+            } => Some(entropy_bits + bits_learned),
+            _ => None,
+        });
+        let first = first.unwrap_or_else(|| panic!("{name}: no observer report"));
+        assert!(
+            (known + left - first).abs() < 0.011,
+            "{name}: {known} + {left} ≠ {first}"
+        );
+        if let Some(p) = prior {
+            assert!(
+                (first - p).abs() < 1e-9,
+                "{name}: prior {first}, the README's {p}"
+            );
+            assert!(known <= p + 0.005, "{name}: {known} bits known of {p}");
+        }
+    }
+}
+
+#[test]
+fn a_failed_episode_shows_how_it_ended() {
+    for (name, task) in [("arm", TaskId::ArmPerturbed), ("nav", TaskId::NavPerturbed)] {
+        let mut app = finished_app(task, true, Glyphs::UNICODE, dark());
+        let t = draw(&mut app, 200, 50);
+        let screen = screen_text(&t);
+        assert!(
+            screen.contains("│ ended: out of attempts"),
+            "{name}:\n{screen}"
+        );
+        assert!(screen.contains("end: failure after"), "{name}");
+        assert!(!screen.contains("running"), "{name}");
+        insta::assert_snapshot!(format!("{name}_failed_200x50"), t.backend());
+        let t = draw(&mut app, 80, 24);
+        insta::assert_snapshot!(format!("{name}_failed_80x24"), t.backend());
+    }
 }

@@ -1,8 +1,15 @@
 //! The real binary in tmux at 80×24 (private socket, TERM=xterm-256color): open, step through
 //! an attempt, edit a prompt and re-run, reveal the truth, play three actions by hand, quit;
 //! the screens are checked at each point, and the terminal is back in cooked mode afterwards.
-//! Also: SIGTERM and SIGHUP restore the terminal, and NO_COLOR draws without colour codes.
-//! Skipped (with a note) where tmux is not installed.
+//! Also: SIGTERM, SIGHUP, SIGINT and a panic restore the terminal and the main screen,
+//! `play --trace` steps through a trace `run` recorded, themes from a file and from the
+//! user's folder colour the screen, and NO_COLOR draws without colour codes.
+//! Without tmux each test fails under `CI=true` and is skipped, saying why, elsewhere.
+
+#[path = "support/prereq.rs"]
+mod prereq;
+#[path = "support/scripts.rs"]
+mod scripts;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -15,8 +22,15 @@ struct Tmux {
 
 impl Tmux {
     fn start(name: &str) -> Option<Tmux> {
-        if Command::new("tmux").arg("-V").output().is_err() {
-            eprintln!("tmux is not installed; skipping");
+        let missing = match Command::new("tmux").arg("-V").output() {
+            Ok(out) if out.status.success() => None,
+            Ok(out) => Some(format!(
+                "`tmux -V` failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            )),
+            Err(e) => Some(format!("tmux is not installed ({e}; apt-get install tmux)")),
+        };
+        if !prereq::available(missing) {
             return None;
         }
         let t = Tmux {
@@ -97,18 +111,52 @@ impl Tmux {
         self.keys(&["Enter"]);
     }
 
+    /// Waits (bounded) until the program has left the alternate screen and ended; the
+    /// pane's screen then.
+    fn wait_exit(&self) -> String {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let s = self.screen();
+            if !s.contains("Trajectory") && !self.busy() {
+                return s;
+            }
+            assert!(Instant::now() < deadline, "the program did not exit:\n{s}");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// A line the shell prints, shown before the program starts: computed by the shell, so
+    /// the typed command itself never matches it.
+    fn mark(&self, word: &str) -> String {
+        self.type_text(&format!("echo {word}-$((40+2))"));
+        self.keys(&["Enter"]);
+        let marker = format!("{word}-42");
+        self.wait_for(&[&marker]);
+        marker
+    }
+
+    /// Starts the binary in the background of the pane's shell and brings it to the
+    /// foreground; its pid, to signal it from outside.
+    fn start_job(&self, extra_env: &str, args: &str) -> String {
+        let pidfile = self.path(&format!("pid-{}", args.len()));
+        let _ = std::fs::remove_file(&pidfile);
+        self.type_text(&format!(
+            "{} & echo $! > {}; fg",
+            self.command(extra_env, args),
+            pidfile.display()
+        ));
+        self.keys(&["Enter"]);
+        self.wait_for(&["Trajectory"]);
+        std::fs::read_to_string(&pidfile)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .trim()
+            .to_string()
+    }
+
     /// After the program is gone: the pane's terminal is in cooked mode with echo.
     fn assert_cooked(&self) {
         // Wait for the program to leave the alternate screen and end before typing.
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while self.screen().contains("Trajectory") || self.busy() {
-            assert!(
-                Instant::now() < deadline,
-                "the program did not exit:\n{}",
-                self.screen()
-            );
-            std::thread::sleep(Duration::from_millis(100));
-        }
+        self.wait_exit();
         let out = self.path("stty.txt");
         let _ = std::fs::remove_file(&out);
         // The shell computes the marker, so the typed line itself never matches it.
@@ -184,11 +232,15 @@ fn open_step_edit_rerun_reveal_play_quit() {
     t.keys(&["g", "j", "j"]);
     t.wait_for(&["viewing"]);
     t.keys(&["e"]);
-    t.wait_for(&[
-        "infoseeker/seek_first",
-        "re-runs from event 2",
-        "# Domain description",
-    ]);
+    // The shipped text, whatever its wording: its first words open the editor.
+    let opening: String = infoseeker::prompt::PromptSet::builtin()
+        .text("infoseeker/seek_first")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .split_whitespace()
+        .take(3)
+        .collect::<Vec<_>>()
+        .join(" ");
+    t.wait_for(&["infoseeker/seek_first", "re-runs from event 2", &opening]);
     t.type_text("NOTE: probe gently. ");
     t.wait_for(&["NOTE: probe gently."]);
     t.keys(&["C-s"]);
@@ -197,7 +249,11 @@ fn open_step_edit_rerun_reveal_play_quit() {
     let saved = t.path("config/infoseeker/prompts/infoseeker/seek_first.txt");
     let text =
         std::fs::read_to_string(&saved).unwrap_or_else(|e| panic!("{}: {e}", saved.display()));
-    assert!(text.starts_with("NOTE: probe gently. You are about"));
+    let shipped = infoseeker::prompt::PromptSet::builtin()
+        .text("infoseeker/seek_first")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .to_string();
+    assert_eq!(text, format!("NOTE: probe gently. {shipped}"));
     // The re-run's call carries the edited prompt.
     t.keys(&["v"]);
     t.wait_for(&["Raw model call", "NOTE: probe gently."]);
@@ -369,6 +425,186 @@ fn first_run_fetches_the_model_without_drawing_over_the_screen() {
         before, after,
         "something drew over the playground during the first run"
     );
+    t.keys(&["q"]);
+    t.assert_cooked();
+}
+
+/// Sends `sig` to the process `pid` from outside the pane.
+fn signal(sig: &str, pid: &str) {
+    let status = Command::new("kill")
+        .args([&format!("-{sig}"), pid])
+        .status()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(status.success());
+}
+
+#[test]
+fn sigint_restores_the_terminal_and_the_main_screen() {
+    let Some(t) = Tmux::start("sigint") else {
+        return;
+    };
+    let marker = t.mark("BEFORE-SIGINT");
+    let pid = t.start_job("", "play --agent scripted --script Check");
+    // The playground draws over the shell's screen while it runs.
+    assert!(!t.screen().contains(&marker));
+    signal("INT", &pid);
+    let screen = t.wait_exit();
+    assert!(
+        screen.contains(&marker),
+        "the main screen is not back:\n{screen}"
+    );
+    t.assert_cooked();
+}
+
+#[test]
+fn a_panic_on_the_ui_thread_restores_the_terminal_and_shows_its_message() {
+    if !cfg!(debug_assertions) {
+        // The trigger exists in debug builds only (release binaries cannot be made to panic).
+        eprintln!("SKIPPED: the forced panic is compiled into debug builds only");
+        return;
+    }
+    let Some(t) = Tmux::start("panic") else {
+        return;
+    };
+    let marker = t.mark("BEFORE-PANIC");
+    t.run(
+        "INFOSEEKER_TEST_PANIC=% RUST_BACKTRACE=0",
+        "play --agent scripted --script Check",
+    );
+    t.wait_for(&["Trajectory", "attempt 1 begins"]);
+    t.type_text("%");
+    let screen = t.wait_exit();
+    // The message is on the main screen, after what the shell showed before.
+    assert!(screen.contains(&marker), "{screen}");
+    assert!(
+        screen.contains("forced by INFOSEEKER_TEST_PANIC=%"),
+        "the panic message is lost:\n{screen}"
+    );
+    t.assert_cooked();
+}
+
+#[test]
+fn play_trace_steps_through_the_file_run_recorded() {
+    let Some(t) = Tmux::start("trace") else {
+        return;
+    };
+    // Record an episode with `run`, as a user would.
+    let task = infoseeker::env::TaskId::ArmPerturbed;
+    let v = scripts::VARIANTS[0];
+    let answers = t.path("answers.json");
+    std::fs::write(
+        &answers,
+        serde_json::to_string(&scripts::inputs(&v, task)).unwrap_or_else(|e| panic!("{e}")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let trace = t.path("rec.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_infoseeker"))
+        .args(["run", "--task", task.as_str(), "--agent", "infoseeker"])
+        .arg("--model")
+        .arg(format!("scripted:{}", answers.display()))
+        .arg("--trace")
+        .arg(&trace)
+        .env("HOME", t.home.path())
+        .env("XDG_CACHE_HOME", t.path("cache"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        v.name(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let events = infoseeker::trace::read(&trace).unwrap_or_else(|e| panic!("{e}"));
+    let last = events.len() - 1;
+
+    t.run("", &format!("play --trace {}", trace.display()));
+    t.wait_for(&[
+        &format!("Trajectory · 0/{last}"),
+        "recorded trace",
+        "start arm/perturbed #0",
+    ]);
+    // One event per `s`: the cursor, the step count and the row of each action follow the file.
+    let mut steps = 0;
+    for (i, e) in events.iter().enumerate().skip(1) {
+        t.keys(&["s"]);
+        let at = format!("Trajectory · {i}/{last}");
+        let row = match e {
+            infoseeker::trace::Event::Action { step, action, .. } => {
+                steps = *step;
+                format!("step {step}: {action}")
+            }
+            infoseeker::trace::Event::Summary(_) => "end: success".to_string(),
+            _ => String::new(),
+        };
+        let count = format!("steps {steps}/100");
+        t.wait_for(&[&at, &count, &row]);
+    }
+    // Stepping past the end stays at the end; `g` goes back to the header.
+    t.keys(&["s"]);
+    t.wait_for(&[&format!("Trajectory · {last}/{last}")]);
+    t.keys(&["g"]);
+    t.wait_for(&[&format!("Trajectory · 0/{last}"), "steps 0/100"]);
+    t.keys(&["q"]);
+    t.assert_cooked();
+}
+
+#[test]
+fn a_theme_file_and_a_theme_in_the_users_folder_colour_the_screen() {
+    let Some(t) = Tmux::start("theme") else {
+        return;
+    };
+    // Pane titles take the `title` colour: one file names colour 123, the user's theme 201.
+    let file = t.path("mine.toml");
+    std::fs::write(&file, "[colors]\ntitle = \"123\"\n").unwrap_or_else(|e| panic!("{e}"));
+    let folder = t.path("config/infoseeker/themes");
+    std::fs::create_dir_all(&folder).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(folder.join("classroom.toml"), "[colors]\ntitle = \"201\"\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    for (theme, colour) in [
+        (file.display().to_string(), "38;5;123"),
+        ("classroom".to_string(), "38;5;201"),
+    ] {
+        t.run(
+            "",
+            &format!("play --agent scripted --script Check --theme {theme}"),
+        );
+        t.wait_for(&["Trajectory", "attempt 1 begins"]);
+        let coloured = t.tmux(&["capture-pane", "-p", "-e", "-t", "t"]);
+        let titled = sgr_params(&coloured).iter().any(|p| p.contains(colour));
+        assert!(titled, "{theme}: no {colour} on screen:\n{coloured}");
+        t.keys(&["q"]);
+        t.assert_cooked();
+    }
+}
+
+#[test]
+fn with_no_arguments_the_playground_opens_arm_perturbed_with_infoseeker_on_the_embedded_model() {
+    let model = infoseeker::llm::local::default_model_path()
+        .ok()
+        .filter(|p| p.is_file());
+    let missing = model
+        .is_none()
+        .then(|| "the embedded model is not installed (run `infoseeker model fetch`)".to_string());
+    if !prereq::available(missing) {
+        return;
+    }
+    let Some(t) = Tmux::start("default") else {
+        return;
+    };
+    let model = model.unwrap_or_default();
+    // No key, no endpoint, no argument: the embedded model, read from its file.
+    t.run(
+        &format!(
+            "INFOSEEKER_MODEL={} OPENAI_API_KEY= GEMINI_API_KEY= OLLAMA_HOST=127.0.0.1:9",
+            model.display()
+        ),
+        "",
+    );
+    t.wait_for(&[
+        "start arm/perturbed #0 · agent infoseeker · model local",
+        "attempt 1 begins",
+        "s step",
+    ]);
     t.keys(&["q"]);
     t.assert_cooked();
 }

@@ -1,6 +1,7 @@
 //! The concurrent pool of a batch run: skips finished episodes, runs at most C at once, sends
 //! each verdict to the store's writer, shows progress, and stops on Ctrl-C (once: start no
-//! more; twice: abandon the running ones, which are not stored and run again on a rerun).
+//! more; twice: abandon the running ones, which are not stored, leave no trace and run again on
+//! a rerun).
 
 use super::matrix::EpisodeKey;
 use super::record;
@@ -206,7 +207,11 @@ pub async fn run_bench(
                         Some(record::from_error(&key, run_id, &e))
                     }
                     Err(e) if e.is_cancelled() => {
-                        keys_running.remove(&e.id());
+                        // An abandoned episode leaves nothing behind: no row, and not the
+                        // half-written trace (a rerun writes it whole).
+                        if let (Some(key), Some(dir)) = (keys_running.remove(&e.id()), &opts.traces) {
+                            let _ = std::fs::remove_file(dir.join(key.trace_name()));
+                        }
                         out.abandoned += 1;
                         None
                     }

@@ -133,7 +133,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
     }
     let needs_model = agents.iter().any(|(k, _)| k.needs_model());
-    let models: Vec<String> = args
+    let mut models: Vec<String> = args
         .model
         .model
         .as_deref()
@@ -144,7 +144,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         .map(str::to_string)
         .collect();
     if needs_model && models.is_empty() {
-        anyhow::bail!("a model-driven agent is in --agents: give --model M[,M2,...]");
+        // No --model: the embedded model, as for `run` and the playground.
+        models.push(args.model.spec().to_string());
     }
     let limits = args.budget.limits()?;
     let prompts = load_prompts(args.prompts.as_ref())?;
@@ -202,9 +203,21 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }));
         let conn = crate::store::migrate::open(&args.db)?;
         let (tx, rx) = tokio::sync::watch::channel(0u32);
+        // Watched from here on, before any episode starts: a Ctrl-C is never missed, nor one
+        // that comes while the first is being handled.
+        #[cfg(unix)]
+        let mut interrupt = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
+            .context("cannot watch for Ctrl-C")?;
         tokio::spawn(async move {
             let mut n = 0;
-            while tokio::signal::ctrl_c().await.is_ok() {
+            loop {
+                #[cfg(unix)]
+                let got = interrupt.recv().await.is_some();
+                #[cfg(not(unix))]
+                let got = tokio::signal::ctrl_c().await.is_ok();
+                if !got {
+                    break;
+                }
                 n += 1;
                 if tx.send(n).is_err() {
                     break;

@@ -1,7 +1,9 @@
 //! `infoseeker list models [--check]`: which backends are configured and reachable (keys are
-//! reported present or absent, never shown); `--check` sends each a one-token request.
+//! reported present or absent, never shown), and whether the embedded model is fetched;
+//! `--check` verifies its file and sends each usable backend a one-token request.
 
 use crate::llm::http::HttpClient;
+use crate::llm::local::fetch;
 use crate::llm::{BackendOptions, LlmError, Request, from_spec};
 use anyhow::Context;
 use std::process::ExitCode;
@@ -39,7 +41,7 @@ async fn ollama_models(url: &str) -> Result<Vec<String>, String> {
         .unwrap_or_default())
 }
 
-async fn rows(opts: &BackendOptions) -> Vec<Row> {
+async fn rows(opts: &BackendOptions, check: bool) -> Vec<Row> {
     let mut rows = Vec::new();
     let keyed = |spec: &str, var: &str, present: bool| Row {
         spec: spec.to_string(),
@@ -78,17 +80,69 @@ async fn rows(opts: &BackendOptions) -> Vec<Row> {
             usable: false,
         }),
     }
-    rows.push(Row {
-        spec: "local".into(),
-        status: "the embedded model: provided by src/llm/local, not part of this build yet".into(),
-        usable: false,
-    });
+    rows.push(local_row(check));
     rows.push(Row {
         spec: "openai-compat:URL#MODEL".into(),
         status: "any OpenAI-compatible server (vLLM, llama-server, LM Studio, OpenRouter)".into(),
         usable: false,
     });
     rows
+}
+
+/// The embedded model: whether its file is fetched, where, its size, how to fetch it, and
+/// (with `check`) whether its SHA-256 is the expected one; only a checked file is sent a
+/// request, so listing never starts a download.
+fn local_row(check: bool) -> Row {
+    let row = |status: String, usable: bool| Row {
+        spec: "local".into(),
+        status,
+        usable,
+    };
+    let name = "the embedded model SmolLM2-135M-Instruct";
+    let path = match fetch::default_model_path() {
+        Ok(p) => p,
+        Err(e) => return row(format!("{name}: {e}"), false),
+    };
+    // `model fetch` installs into the cache directory; a file named by INFOSEEKER_MODEL
+    // elsewhere is fetched with `--to`.
+    let fetch_cmd = if fetch::cache_path().is_ok_and(|c| c == path) {
+        "`infoseeker model fetch`".to_string()
+    } else {
+        format!("`infoseeker model fetch --to {}`", path.display())
+    };
+    let size = match std::fs::metadata(&path) {
+        Ok(m) if m.is_file() => m.len(),
+        _ => {
+            return row(
+                format!(
+                    "{name}: not fetched (expected at {}, {}); get it with {fetch_cmd}",
+                    path.display(),
+                    fetch::human_size(fetch::MODEL_BYTES)
+                ),
+                false,
+            );
+        }
+    };
+    let fetched = format!(
+        "{name}: fetched at {} ({})",
+        path.display(),
+        fetch::human_size(size)
+    );
+    if !check {
+        return row(format!("{fetched}; --check verifies its SHA-256"), false);
+    }
+    match fetch::sha256_file(&path) {
+        Ok(h) if h == fetch::MODEL_SHA256 => row(format!("{fetched}, SHA-256 checks"), true),
+        Ok(h) => row(
+            format!(
+                "{fetched}, but its SHA-256 does not check ({}…, expected {}…); replace it with {fetch_cmd}",
+                h.get(..12).unwrap_or(&h),
+                fetch::MODEL_SHA256.get(..12).unwrap_or(fetch::MODEL_SHA256)
+            ),
+            false,
+        ),
+        Err(e) => row(format!("{fetched}, but it cannot be read: {e}"), false),
+    }
 }
 
 /// A one-token request to `spec`: latency or the error, in words.
@@ -117,7 +171,7 @@ pub fn run(do_check: bool) -> anyhow::Result<ExitCode> {
     opts.retry.max_retries = 0;
     let rt = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     rt.block_on(async {
-        for row in rows(&opts).await {
+        for row in rows(&opts, do_check).await {
             // Model names and errors come from servers: made inert.
             let say = |s: &str| crate::text::sanitize(s).replace('\n', " ");
             println!("{:<36} {}", say(&row.spec), say(&row.status));

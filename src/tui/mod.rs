@@ -142,6 +142,7 @@ async fn run_app(mut app: App) -> Result<(), TuiError> {
         let Some(ev) = rx.recv().await else {
             return Ok(());
         };
+        forced_panic(&ev);
         pending.extend(app.handle(ev));
         // Take whatever else is queued (a burst of tokens) before drawing once.
         drain(&mut rx, &mut app, &mut pending);
@@ -161,10 +162,27 @@ fn repaint(term: &mut Terminal<CrosstermBackend<std::io::Stdout>>) -> std::io::R
     Ok(())
 }
 
+/// Debug builds only: with `INFOSEEKER_TEST_PANIC=KEY` set, pressing that key panics on the
+/// UI thread, so that tests can check that a panic gives the terminal back.
+fn forced_panic(ev: &AppEvent) {
+    #[cfg(debug_assertions)]
+    if let AppEvent::Key(k) = ev
+        && let ratatui::crossterm::event::KeyCode::Char(c) = k.code
+        && std::env::var("INFOSEEKER_TEST_PANIC").is_ok_and(|v| v == c.to_string())
+    {
+        panic!("forced by INFOSEEKER_TEST_PANIC={c}");
+    }
+    #[cfg(not(debug_assertions))]
+    let _ = ev;
+}
+
 fn drain(rx: &mut UnboundedReceiver<AppEvent>, app: &mut App, pending: &mut Vec<Effect>) {
     for _ in 0..256 {
         match rx.try_recv() {
-            Ok(ev) => pending.extend(app.handle(ev)),
+            Ok(ev) => {
+                forced_panic(&ev);
+                pending.extend(app.handle(ev));
+            }
             Err(_) => break,
         }
     }

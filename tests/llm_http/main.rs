@@ -196,10 +196,11 @@ async fn rate_limited_with_retry_after_seconds_waits_then_recovers() {
         .unwrap();
     assert_eq!((r.text.as_str(), r.retries), ("ok", 1));
     let h = s.hits();
-    // A correctness property of honouring Retry-After: the retry arrives no sooner than asked
-    // (less a small allowance for loopback delivery jitter).
+    // The retry arrives no sooner than asked: the wait starts after the 429 has left the
+    // server, so on one monotonic clock the gap is at least the second asked for. Load can
+    // only lengthen it; a retry that ignored the header (10–40 ms backoff) fails it.
     assert!(
-        h[1].at - h[0].at >= Duration::from_millis(950),
+        h[1].at - h[0].at >= Duration::from_secs(1),
         "{:?}",
         h[1].at - h[0].at
     );
@@ -209,7 +210,7 @@ async fn rate_limited_with_retry_after_seconds_waits_then_recovers() {
 async fn rate_limited_with_retry_after_date_waits_then_recovers() {
     let s = serve(|n, _| match n {
         0 => {
-            let at = httpdate::fmt_http_date(SystemTime::now() + Duration::from_secs(2));
+            let at = httpdate::fmt_http_date(SystemTime::now() + Duration::from_millis(2500));
             Reply::Json(429, vec![("retry-after", at)], "{}".into())
         }
         _ => ok_json(completion("ok")),
@@ -220,9 +221,12 @@ async fn rate_limited_with_retry_after_date_waits_then_recovers() {
         .unwrap();
     assert_eq!((r.text.as_str(), r.retries), ("ok", 1));
     let h = s.hits();
-    // The date has one-second resolution: now + 2 s truncated is at least 1 s away.
+    // The date has one-second resolution: now + 2.5 s truncated is at least 1.5 s away on
+    // the wall clock. A retry no sooner than 1 s after the first request holds with half a
+    // second to spare for the wall clock against the monotonic one; load only lengthens the
+    // gap, and a retry that ignored the date (10–40 ms backoff) fails it.
     assert!(
-        h[1].at - h[0].at >= Duration::from_millis(950),
+        h[1].at - h[0].at >= Duration::from_secs(1),
         "{:?}",
         h[1].at - h[0].at
     );
@@ -400,6 +404,7 @@ async fn the_rate_limiter_spaces_requests_on_the_servers_clock() {
         ..opts()
     };
     let llm = compat(&s.base, &o);
+    let before = Instant::now();
     let calls: Vec<_> = (0..5)
         .map(|i| {
             let llm = llm.clone();
@@ -412,12 +417,16 @@ async fn the_rate_limiter_spaces_requests_on_the_servers_clock() {
     let mut at: Vec<Instant> = s.hits().iter().map(|h| h.at).collect();
     at.sort();
     assert_eq!(at.len(), 5);
-    for w in at.windows(2) {
-        // 600/min is one start per 100 ms; allow 10 ms for loopback delivery jitter.
+    // 600/min is one start per 100 ms: the i-th request cannot start, so cannot arrive,
+    // before i × 100 ms after the first could. Gaps between two arrivals are not compared:
+    // on a loaded machine one request may be delivered late and the next on time.
+    for (i, t) in at.iter().enumerate() {
+        let earliest = Duration::from_millis(100) * i as u32;
         assert!(
-            w[1] - w[0] >= Duration::from_millis(90),
-            "{:?}",
-            w[1] - w[0]
+            *t - before >= earliest,
+            "request {} arrived {:?} after the start",
+            i + 1,
+            *t - before
         );
     }
 }
@@ -596,8 +605,9 @@ async fn gemini_rate_limit_uses_its_retry_delay() {
     .unwrap();
     assert_eq!((r.text.as_str(), r.retries), ("ok", 1));
     let h = s.hits();
+    // The wait starts after the 429 left the server: at least the 0.3 s it asked for.
     assert!(
-        h[1].at - h[0].at >= Duration::from_millis(280),
+        h[1].at - h[0].at >= Duration::from_millis(300),
         "{:?}",
         h[1].at - h[0].at
     );
@@ -914,6 +924,8 @@ async fn list_models_reports_keys_without_showing_them_and_checks_ollama() {
         .env("OPENAI_API_KEY", KEY)
         .env("OPENAI_BASE_URL", format!("{}/v1", s.base))
         .env_remove("GEMINI_API_KEY")
+        // No embedded model either: its row is checked in tests/cli.rs.
+        .env("INFOSEEKER_MODEL", "/nonexistent/infoseeker-model.gguf")
         .output();
     let out = bounded(out).await.unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
