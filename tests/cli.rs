@@ -14,7 +14,7 @@ use held_model::HeldModel;
 use infoseeker::agent::AgentKind;
 use infoseeker::env::TaskId;
 use infoseeker::prompt::{BUILTIN, PromptError, PromptSet, placeholders};
-use infoseeker::trace::{Event, Phase, StopReason};
+use infoseeker::trace::{Event, Marks, Phase, StopReason, headline};
 use regex::Regex;
 use scripts::{VARIANTS, Variant, inputs, solution};
 use serde_json::{Value, json};
@@ -997,43 +997,34 @@ fn run_prints_a_readable_transcript_of_every_step_and_where_the_trace_is() {
         .arg(&trace);
     let stdout = run_ok(&mut c);
     let lines: Vec<&str> = stdout.lines().collect();
+    let events = infoseeker::trace::read(&trace).expect("trace");
     assert_eq!(
         lines[0],
-        "nav/perturbed instance 0 · agent infoseeker · model scripted · suite v1"
+        "start nav/perturbed #0 · agent infoseeker · model scripted · suite v1"
     );
-    let events = infoseeker::trace::read(&trace).expect("trace");
-    // Every attempt and every step, in order, with its answer on the next line.
+    // Every attempt and every step, in order, each the trace event's own headline (its
+    // answer on the same line), so the transcript and the playground say the same thing.
     let mut at = 0;
+    let mut steps = 0;
     for e in &events {
-        let want = match e {
-            Event::Attempt { n } => format!("── attempt {n} ──"),
-            Event::Action {
-                phase,
-                step,
-                action,
-                ok,
-                ..
-            } => format!(
-                "[{}] {step:>3} {} {action}",
-                phase.as_str(),
-                if *ok { "✓" } else { "✗" }
-            ),
-            _ => continue,
-        };
+        if !matches!(e, Event::Attempt { .. } | Event::Action { .. }) {
+            continue;
+        }
+        let want = headline(e, Marks::UNICODE);
+        if let Event::Action { ok, action, .. } = e {
+            steps += 1;
+            assert!(
+                want.starts_with(if *ok { "✓ " } else { "✗ " }) && want.contains(action.as_str()),
+                "{want}"
+            );
+        }
         let found = lines[at..]
             .iter()
             .position(|l| *l == want)
             .unwrap_or_else(|| panic!("no line {want:?} after line {at} of\n{stdout}"));
         at += found + 1;
-        if let Event::Action { observation, .. } = e {
-            let first = observation.lines().next().unwrap_or_default();
-            assert_eq!(
-                lines[at].trim(),
-                first.trim(),
-                "the answer follows {want:?}"
-            );
-        }
     }
+    assert!(steps > 0, "the episode took no step:\n{stdout}");
     let end = lines
         .iter()
         .rfind(|l| l.starts_with("Success after"))
