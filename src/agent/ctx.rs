@@ -128,6 +128,8 @@ pub struct Tally {
     pub llm_calls: u32,
     pub tokens_in: u64,
     pub tokens_out: u64,
+    /// Some call's counts were estimated (its server reported no usage).
+    pub tokens_estimated: bool,
     pub cost_usd: Option<f64>,
     /// Where the goal first held: set by the action that reached it.
     pub success_phase: Option<SuccessPhase>,
@@ -448,6 +450,7 @@ impl Ctx {
             Ok(response) => {
                 self.tally.tokens_in += response.usage.tokens_in;
                 self.tally.tokens_out += response.usage.tokens_out;
+                self.tally.tokens_estimated |= response.usage.estimated;
                 if let Some(c) = response.cost_usd {
                     *self.tally.cost_usd.get_or_insert(0.0) += c;
                 }

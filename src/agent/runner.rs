@@ -286,6 +286,7 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         llm_calls: tally.llm_calls,
         tokens_in: tally.tokens_in,
         tokens_out: tally.tokens_out,
+        tokens_estimated: tally.tokens_estimated,
         wall_ms: elapsed.as_millis() as u64,
         stop,
         cost_usd: tally.cost_usd,

@@ -60,7 +60,11 @@ pub struct BudgetArgs {
 impl BudgetArgs {
     pub fn limits(&self) -> anyhow::Result<Limits> {
         let wall_clock = match self.wall_clock {
-            Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
+            Some(s) if s.is_finite() && s > 0.0 => {
+                Some(Duration::try_from_secs_f64(s).map_err(|_| {
+                    anyhow::anyhow!("--wall-clock {s} is longer than a clock holds")
+                })?)
+            }
             Some(s) => anyhow::bail!("--wall-clock must be a positive number of seconds, not {s}"),
             None => None,
         };
@@ -207,6 +211,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             let line = json!({
                 "success": s.success, "steps": s.steps, "attempts": s.attempts,
                 "llm_calls": s.llm_calls, "tokens_in": s.tokens_in, "tokens_out": s.tokens_out,
+                "tokens_estimated": s.tokens_estimated,
                 "wall_ms": s.wall_ms, "stop": s.stop, "cost_usd": s.cost_usd,
                 "success_phase": s.success_phase, "bits_per_step": s.bits_per_step,
                 "failure": s.failure,
@@ -214,13 +219,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             println!("{line}");
         } else {
             println!(
-                "\n{} after {} steps, {} attempts, {} model calls ({} tokens in, {} out), {:.1} s{}",
+                "\n{} after {} steps, {} attempts, {} model calls ({}{} tokens in, {} out{}), {:.1} s{}",
                 if s.success { "Success" } else { "Failure" },
                 s.steps,
                 s.attempts,
                 s.llm_calls,
+                if s.tokens_estimated { "~" } else { "" },
                 s.tokens_in,
                 s.tokens_out,
+                if s.tokens_estimated {
+                    ", estimated: the server reported no usage"
+                } else {
+                    ""
+                },
                 s.wall_ms as f64 / 1000.0,
                 match (&s.failure, s.success_phase) {
                     (Some(f), _) => format!(" — {f} failure"),
@@ -234,4 +245,25 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         }
         Ok(ExitCode::SUCCESS)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_wall_clock_beyond_a_duration_is_an_error_not_a_panic() {
+        // Found by reading what the fuzz harness found in Retry-After: the same conversion.
+        let budget = |s: f64| BudgetArgs {
+            max_steps: 1,
+            max_attempts: 1,
+            wall_clock: Some(s),
+        };
+        assert!(budget(1e300).limits().is_err());
+        assert!(budget(-1.0).limits().is_err());
+        assert_eq!(
+            budget(2.5).limits().unwrap().wall_clock,
+            Some(Duration::from_millis(2500))
+        );
+    }
 }

@@ -23,10 +23,18 @@ pub fn parse_retry_after(value: &str, now: SystemTime) -> Option<Duration> {
         return Some(Duration::from_secs(secs));
     }
     if let Ok(secs) = value.parse::<f64>() {
-        return (secs.is_finite() && secs >= 0.0).then(|| Duration::from_secs_f64(secs));
+        return seconds(secs);
     }
     let at = httpdate::parse_http_date(value).ok()?;
     Some(at.duration_since(now).unwrap_or(Duration::ZERO))
+}
+
+/// A wait a server gave in (possibly fractional) seconds: none for a negative or not-a-number
+/// value; one beyond what a `Duration` holds is the longest `Duration` (a wait no retry policy
+/// accepts), not a panic.
+fn seconds(secs: f64) -> Option<Duration> {
+    (secs.is_finite() && secs >= 0.0)
+        .then(|| Duration::try_from_secs_f64(secs).unwrap_or(Duration::MAX))
 }
 
 /// Turns a transport error into a typed error. The text is rebuilt from the error chain
@@ -151,7 +159,7 @@ fn gemini_retry_delay(err: Option<&Value>) -> Option<Duration> {
     details.iter().find_map(|d| {
         let delay = d.get("retryDelay")?.as_str()?;
         let secs: f64 = delay.strip_suffix('s')?.parse().ok()?;
-        (secs.is_finite() && secs >= 0.0).then(|| Duration::from_secs_f64(secs))
+        seconds(secs)
     })
 }
 
@@ -171,6 +179,22 @@ mod tests {
         let earlier = httpdate::fmt_http_date(now - Duration::from_secs(30));
         assert_eq!(parse_retry_after(&earlier, now), Some(Duration::ZERO));
         assert_eq!(parse_retry_after("soon", now), None);
+    }
+
+    #[test]
+    fn waits_too_long_for_a_duration_are_the_longest_wait_not_a_panic() {
+        // Found by the fuzz harness (tests/fuzz): both panicked in Duration::from_secs_f64.
+        let now = SystemTime::UNIX_EPOCH;
+        assert_eq!(parse_retry_after("1e300", now), Some(Duration::MAX));
+        assert_eq!(parse_retry_after("-1.5", now), None);
+        let body = r#"{"error":{"code":429,"details":[{"retryDelay":"5872723390128639e200s"}]}}"#;
+        assert_eq!(
+            classify_status("g", 429, None, body),
+            LlmError::RateLimited {
+                backend: "g".into(),
+                retry_after: Some(Duration::MAX)
+            }
+        );
     }
 
     #[test]

@@ -234,6 +234,7 @@ impl Acc {
             self.usage = Some(Usage {
                 tokens_in: n("promptTokenCount"),
                 tokens_out: n("candidatesTokenCount") + n("thoughtsTokenCount"),
+                estimated: false,
             });
         }
         Ok(())

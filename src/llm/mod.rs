@@ -139,6 +139,10 @@ impl Request {
 pub struct Usage {
     pub tokens_in: u64,
     pub tokens_out: u64,
+    /// The server reported no usage, so the counts are this program's estimate (the prompt's
+    /// length, the streamed pieces), not the server's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub estimated: bool,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -20,6 +20,7 @@ use async_trait::async_trait;
 use reqwest::header::{AUTHORIZATION, HeaderMap, HeaderValue};
 use serde_json::{Map, Value, json};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// How a server wants a JSON schema for structured output.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,18 +33,27 @@ pub enum SchemaDialect {
     /// llama.cpp's llama-server: a top-level `json_schema` field (tools/server/README.md,
     /// "POST /completion" options, also read by its /v1/chat/completions).
     Llama,
+    /// llama-cpp-python's server: `response_format: {type: "json_object", schema}` (its
+    /// `ChatCompletionRequestResponseFormat` allows only `text` and `json_object`, the latter
+    /// with an optional schema turned into a grammar).
+    JsonObject,
     /// Do not send schemas to this server.
     None,
 }
 
 impl SchemaDialect {
+    /// The names `?schema=` takes, one per dialect.
+    pub const NAMES: &[&str] = &["openai", "llama", "json_object", "none"];
+
     pub fn parse(s: &str) -> Result<Self, LlmError> {
         match s {
             "openai" => Ok(SchemaDialect::OpenAi),
             "llama" | "llama-server" | "llamacpp" => Ok(SchemaDialect::Llama),
+            "json_object" | "json-object" | "llama-cpp-python" => Ok(SchemaDialect::JsonObject),
             "none" | "off" => Ok(SchemaDialect::None),
             other => Err(LlmError::Config(format!(
-                "unknown schema dialect '{other}' (use schema=openai, schema=llama or schema=none)"
+                "unknown schema dialect '{other}' (use schema={})",
+                Self::NAMES.join(", schema=")
             ))),
         }
     }
@@ -73,6 +83,8 @@ pub struct OpenAiBackend {
     http: HttpClient,
     retry: RetryPolicy,
     limiter: Arc<RateLimiter>,
+    /// Set once the server has refused the `json_schema` form for `json_object`.
+    json_object_learned: AtomicBool,
 }
 
 impl OpenAiBackend {
@@ -89,11 +101,13 @@ impl OpenAiBackend {
             http,
             retry,
             limiter,
+            json_object_learned: AtomicBool::new(false),
         }
     }
 
-    /// The JSON body of one request.
-    pub fn body(&self, request: &Request, stream: bool, with_schema: bool) -> Value {
+    /// The JSON body of one request, with the schema (if the request has one) in `dialect`'s
+    /// form.
+    pub fn body(&self, request: &Request, stream: bool, dialect: SchemaDialect) -> Value {
         let mut b = Map::new();
         b.insert("model".into(), json!(self.config.model));
         let messages: Vec<Value> = request
@@ -125,8 +139,8 @@ impl OpenAiBackend {
             b.insert("stream".into(), json!(true));
             b.insert("stream_options".into(), json!({"include_usage": true}));
         }
-        if let (Some(schema), true) = (&request.schema, with_schema) {
-            match self.config.dialect {
+        if let Some(schema) = &request.schema {
+            match dialect {
                 SchemaDialect::OpenAi => {
                     b.insert(
                         "response_format".into(),
@@ -138,6 +152,12 @@ impl OpenAiBackend {
                 }
                 SchemaDialect::Llama => {
                     b.insert("json_schema".into(), schema.clone());
+                }
+                SchemaDialect::JsonObject => {
+                    b.insert(
+                        "response_format".into(),
+                        json!({"type": "json_object", "schema": schema}),
+                    );
                 }
                 SchemaDialect::None => {}
             }
@@ -164,20 +184,20 @@ impl OpenAiBackend {
         &self,
         request: &Request,
         sink: Option<&TokenSink>,
-        with_schema: bool,
+        dialect: SchemaDialect,
     ) -> Result<Response, LlmError> {
         let name = &self.config.name;
         let key = self.config.key.as_ref();
         let headers = self.headers()?;
         let Some(sink) = sink else {
-            let body = self.body(request, false, with_schema);
+            let body = self.body(request, false, dialect);
             let v = self
                 .http
                 .post_json(name, &self.url, headers, &body, key)
                 .await?;
             return parse_completion(name, &v, key);
         };
-        let body = self.body(request, true, with_schema);
+        let body = self.body(request, true, dialect);
         let mut acc = StreamAcc::default();
         let outcome = self
             .http
@@ -191,9 +211,65 @@ impl OpenAiBackend {
                 let _ = sink.send(r.text.clone());
                 Ok(r)
             }
-            Streamed::Events => acc.finish(name),
+            Streamed::Events => acc.finish(name, request),
         }
     }
+
+    /// One attempt in the dialect this server takes now. A server that refuses OpenAI's
+    /// `json_schema` form as llama-cpp-python does is asked again at once in the `json_object`
+    /// form, and every later call of this backend uses that form; the first such answer
+    /// carries a warning that says so.
+    async fn attempt_in_dialect(
+        &self,
+        request: &Request,
+        sink: Option<&TokenSink>,
+        with_schema: bool,
+    ) -> Result<Response, LlmError> {
+        let dialect = match (with_schema, self.config.dialect) {
+            (false, _) => SchemaDialect::None,
+            (true, SchemaDialect::OpenAi) if self.json_object_learned.load(Ordering::Relaxed) => {
+                SchemaDialect::JsonObject
+            }
+            (true, d) => d,
+        };
+        let est = estimate(request);
+        let first = self
+            .limiter
+            .limited(est, self.attempt(request, sink, dialect))
+            .await;
+        match first {
+            Err(e) if dialect == SchemaDialect::OpenAi && refuses_json_schema(&e) => {
+                let mut r = self
+                    .limiter
+                    .limited(est, self.attempt(request, sink, SchemaDialect::JsonObject))
+                    .await?;
+                if !self.json_object_learned.swap(true, Ordering::Relaxed) {
+                    r.warnings.push(format!(
+                        "{} accepts response_format only as text or json_object; the schema \
+                         is sent as {{\"type\": \"json_object\", \"schema\": ...}} from now on \
+                         (use ?schema=json_object to ask so from the start)",
+                        self.config.name
+                    ));
+                }
+                r.retries += 1;
+                Ok(r)
+            }
+            other => other,
+        }
+    }
+}
+
+/// Whether `e` is llama-cpp-python's refusal of `response_format.type = "json_schema"`: its
+/// request model allows only `text` and `json_object`, and its route handler answers the
+/// validation error with HTTP 500 and `{"error": {"message": "1 validation error: {'type':
+/// 'literal_error', 'loc': ('body', 'response_format', 'type'), 'msg': "Input should be
+/// 'text' or 'json_object'", ...}", "type": "internal_server_error"}}`.
+pub fn refuses_json_schema(e: &LlmError) -> bool {
+    matches!(
+        e,
+        LlmError::Server { status: 500, detail, .. }
+            if detail.contains("response_format") && detail.contains("'text' or 'json_object'")
+    )
 }
 
 /// `t` as the f64 whose shortest text is the same as `t`'s (0.7f32 → 0.7, not
@@ -219,16 +295,12 @@ impl Llm for OpenAiBackend {
         request: &Request,
         sink: Option<&TokenSink>,
     ) -> Result<Response, LlmError> {
-        let est = estimate(request);
         let sends_schema = request.schema.is_some() && self.config.dialect != SchemaDialect::None;
         let mut r = with_retries(
             &self.retry,
             &self.config.name,
             sends_schema,
-            |with_schema| {
-                self.limiter
-                    .limited(est, self.attempt(request, sink, with_schema))
-            },
+            |with_schema| self.attempt_in_dialect(request, sink, with_schema),
         )
         .await?;
         if request.schema.is_some() && self.config.dialect == SchemaDialect::None {
@@ -250,6 +322,7 @@ fn usage_of(u: &Value) -> Usage {
     Usage {
         tokens_in: number(&u["prompt_tokens"]),
         tokens_out: number(&u["completion_tokens"]),
+        estimated: false,
     }
 }
 
@@ -332,6 +405,8 @@ struct StreamAcc {
     text: String,
     finish_reason: Option<String>,
     usage: Option<Usage>,
+    /// Content pieces received.
+    pieces: u64,
     done: bool,
 }
 
@@ -368,6 +443,7 @@ impl StreamAcc {
                 {
                     let _ = sink.send(delta.clone());
                     self.text.push_str(&delta);
+                    self.pieces += 1;
                 }
                 if let Some(f) = finish_of(&c["finish_reason"]) {
                     self.finish_reason = Some(f);
@@ -380,7 +456,7 @@ impl StreamAcc {
         Ok(false)
     }
 
-    fn finish(self, backend: &str) -> Result<Response, LlmError> {
+    fn finish(self, backend: &str, request: &Request) -> Result<Response, LlmError> {
         if !self.done && self.finish_reason.is_none() {
             return Err(LlmError::ConnectionClosed {
                 backend: backend.to_string(),
@@ -390,15 +466,18 @@ impl StreamAcc {
                 ),
             });
         }
-        let mut warnings = Vec::new();
-        if self.usage.is_none() {
-            warnings.push("the server reported no token usage for this stream".to_string());
-        }
+        // A server that ignores `stream_options` (llama-cpp-python) sends no usage: the prompt
+        // is counted by its length and the answer by its pieces, one token each as such
+        // servers stream them, and the counts are marked as estimated.
+        let usage = self.usage.unwrap_or(Usage {
+            tokens_in: estimate_tokens(request.messages.iter().map(|m| m.content.len()).sum()),
+            tokens_out: self.pieces,
+            estimated: true,
+        });
         Ok(Response {
             text: self.text,
-            usage: self.usage.unwrap_or_default(),
+            usage,
             finish_reason: self.finish_reason,
-            warnings,
             ..Response::default()
         })
     }
@@ -439,21 +518,43 @@ mod tests {
             schema: Some(schema.clone()),
             ..Request::user("hi")
         };
-        let b = backend(SchemaDialect::OpenAi).body(&req, true, true);
+        let b = backend(SchemaDialect::OpenAi).body(&req, true, SchemaDialect::OpenAi);
         assert_eq!(b["temperature"], json!(0.7));
         assert_eq!(b["max_tokens"], json!(5));
         assert_eq!(b["stream_options"]["include_usage"], json!(true));
         assert_eq!(b["response_format"]["type"], "json_schema");
         assert_eq!(b["response_format"]["json_schema"]["schema"], schema);
-        let b = backend(SchemaDialect::Llama).body(&req, false, true);
+        let b = backend(SchemaDialect::Llama).body(&req, false, SchemaDialect::Llama);
         assert_eq!(b["json_schema"], schema);
         assert!(b.get("response_format").is_none() && b.get("stream").is_none());
-        let b = backend(SchemaDialect::OpenAi).body(&req, false, false);
-        assert!(b.get("response_format").is_none());
+        let b = backend(SchemaDialect::JsonObject).body(&req, false, SchemaDialect::JsonObject);
+        assert_eq!(
+            b["response_format"],
+            json!({"type": "json_object", "schema": schema})
+        );
+        let b = backend(SchemaDialect::OpenAi).body(&req, false, SchemaDialect::None);
+        assert!(b.get("response_format").is_none() && b.get("json_schema").is_none());
         assert_eq!(
             backend(SchemaDialect::None).url,
             "http://127.0.0.1:9/v1/chat/completions"
         );
+    }
+
+    #[test]
+    fn only_llama_cpp_pythons_refusal_calls_for_the_json_object_form() {
+        // The body llama-cpp-python's route handler sends for a `json_schema` response_format.
+        let body = r#"{"error":{"message":"1 validation error:\n  {'type': 'literal_error', 'loc': ('body', 'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\", 'input': 'json_schema', 'ctx': {'expected': \"'text' or 'json_object'\"}}","type":"internal_server_error","param":null,"code":null}}"#;
+        assert!(refuses_json_schema(&classify_status("b", 500, None, body)));
+        assert!(!refuses_json_schema(&classify_status("b", 400, None, body)));
+        assert!(!refuses_json_schema(&classify_status(
+            "b",
+            500,
+            None,
+            r#"{"error":{"message":"out of memory"}}"#
+        )));
+        for name in SchemaDialect::NAMES {
+            assert!(SchemaDialect::parse(name).is_ok(), "{name}");
+        }
     }
 
     #[test]

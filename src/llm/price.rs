@@ -60,6 +60,7 @@ mod tests {
         let u = Usage {
             tokens_in: 1_000_000,
             tokens_out: 1_000_000,
+            estimated: false,
         };
         assert_eq!(price_of("gpt-4o").map(|p| p.cost(u)), Some(12.5));
         assert_eq!(price_of("gpt-4o-2024-08-06").map(|p| p.cost(u)), Some(12.5));

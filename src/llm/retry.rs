@@ -93,7 +93,7 @@ where
     loop {
         match attempt(with_schema).await {
             Ok(mut r) => {
-                r.retries = retries;
+                r.retries += retries;
                 r.latency_ms = start.elapsed().as_millis() as u64;
                 warnings.append(&mut r.warnings);
                 r.warnings = warnings;

@@ -70,6 +70,7 @@ impl Llm for ScriptedLlm {
             usage: Usage {
                 tokens_in: request.messages.iter().map(|m| words(&m.content)).sum(),
                 tokens_out: words(&answer),
+                estimated: false,
             },
             text: answer,
             finish_reason: Some("stop".to_string()),

@@ -127,7 +127,7 @@ pub enum ModelSpec {
 }
 
 const SPEC_HELP: &str = "use openai:MODEL, gemini:MODEL, ollama:MODEL, \
-openai-compat:URL#MODEL[?schema=openai|llama|none], replay:TRACE.jsonl, scripted:ANSWERS.json or local";
+openai-compat:URL#MODEL[?schema=openai|llama|json_object|none], replay:TRACE.jsonl, scripted:ANSWERS.json or local";
 
 /// `model?schema=D` → (`model`, dialect).
 fn model_and_dialect(s: &str) -> Result<(String, SchemaDialect), LlmError> {
@@ -138,7 +138,8 @@ fn model_and_dialect(s: &str) -> Result<(String, SchemaDialect), LlmError> {
             Some(("schema", d)) => dialect = SchemaDialect::parse(d)?,
             _ => {
                 return Err(LlmError::Config(format!(
-                    "unknown model option '{pair}' (the only one is schema=openai|llama|none)"
+                    "unknown model option '{pair}' (the only one is schema={})",
+                    SchemaDialect::NAMES.join("|")
                 )));
             }
         }

@@ -116,6 +116,9 @@ pub fn open(path: &Path) -> Result<Connection, StoreError> {
     let conn = Connection::open(path).map_err(err)?;
     conn.busy_timeout(std::time::Duration::from_secs(10))
         .map_err(err)?;
+    // The version is read before anything is written, so that a file this program must not
+    // change (a newer schema, or not a store at all) is refused as it was found.
+    too_new(&conn, path)?;
     // WAL: readers (report, sqlite3, pandas) never block the writer. FULL: a commit survives
     // a power cut as well as a killed process.
     conn.pragma_update(None, "journal_mode", "WAL")
@@ -146,8 +149,8 @@ pub fn open_read_only(path: &Path) -> Result<Connection, StoreError> {
     Ok(conn)
 }
 
-/// Applies the missing migrations, each in its own transaction with its version bump.
-fn migrate(conn: &Connection, path: &Path) -> Result<(), StoreError> {
+/// The file's schema version, refused if it is newer than this program's.
+fn too_new(conn: &Connection, path: &Path) -> Result<u32, StoreError> {
     let found: u32 = conn.pragma_query_value(None, "user_version", |r| r.get(0))?;
     let known = schema_version();
     if found > known {
@@ -157,6 +160,12 @@ fn migrate(conn: &Connection, path: &Path) -> Result<(), StoreError> {
             known,
         });
     }
+    Ok(found)
+}
+
+/// Applies the missing migrations, each in its own transaction with its version bump.
+fn migrate(conn: &Connection, path: &Path) -> Result<(), StoreError> {
+    let found = too_new(conn, path)?;
     for (n, sql) in MIGRATIONS.iter().enumerate().skip(found as usize) {
         let tx = conn.unchecked_transaction()?;
         tx.execute_batch(sql)?;

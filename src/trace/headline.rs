@@ -73,13 +73,23 @@ pub fn headline(e: &Event, m: Marks) -> String {
             ..
         } => match (response, error) {
             (Some(r), _) => format!(
-                "model {} ({template}) {}{}{} tok, {} ms{}",
+                "model {} ({template}) {}{}{}{} tok{}, {} ms{}{}",
                 phase.as_str(),
+                if r.usage.estimated { "~" } else { "" },
                 r.usage.tokens_in,
                 m.arrow,
                 r.usage.tokens_out,
+                if r.usage.estimated {
+                    " (estimated)"
+                } else {
+                    ""
+                },
                 r.latency_ms,
-                if r.cached { ", cached" } else { "" }
+                if r.cached { ", cached" } else { "" },
+                r.warnings
+                    .iter()
+                    .map(|w| format!("; note: {w}"))
+                    .collect::<String>()
             ),
             (None, e) => format!(
                 "model {} ({template}) failed: {}",

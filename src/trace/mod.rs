@@ -248,6 +248,9 @@ pub struct Summary {
     pub llm_calls: u32,
     pub tokens_in: u64,
     pub tokens_out: u64,
+    /// The token counts include estimates: a server reported no usage for some call.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tokens_estimated: bool,
     pub wall_ms: u64,
     pub stop: StopReason,
     #[serde(default)]

@@ -59,6 +59,7 @@ impl Llm for HumanLlm {
             usage: Usage {
                 tokens_in: request.messages.iter().map(|m| words(&m.content)).sum(),
                 tokens_out: words(&text),
+                estimated: false,
             },
             text,
             finish_reason: Some("stop".to_string()),

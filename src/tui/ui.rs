@@ -429,8 +429,9 @@ pub fn raw_lines(app: &App, index: usize) -> Vec<Line<'static>> {
         (Some(r), _) => {
             out.push(Line::from(Span::styled(
                 format!(
-                    "{r} response: {} ms, {} in / {} out{} {r}",
+                    "{r} response: {} ms, {}{} in / {} out{} {r}",
                     r.latency_ms,
+                    if r.usage.estimated { "~" } else { "" },
                     r.usage.tokens_in,
                     r.usage.tokens_out,
                     if r.cached { ", cached" } else { "" },

@@ -4,6 +4,7 @@
 //! typed error within a bounded time.
 
 mod episode_cache;
+mod llama_cpp_python;
 mod server;
 
 use infoseeker::llm::cached::CachedLlm;
@@ -167,8 +168,9 @@ async fn openai_stream_without_usage_keeps_unknown_finish_reason() {
     let r = r.unwrap();
     assert_eq!((r.text.as_str(), deltas.len()), ("ab", 2));
     assert_eq!(r.finish_reason.as_deref(), Some("eos_token"));
-    assert_eq!(r.usage.tokens_in + r.usage.tokens_out, 0);
-    assert!(r.warnings.iter().any(|w| w.contains("no token usage")));
+    // No usage from the server: the counts are estimated, never a reported 0.
+    assert!(r.usage.estimated);
+    assert_eq!((r.usage.tokens_in, r.usage.tokens_out), (1, 2));
 }
 
 #[tokio::test]

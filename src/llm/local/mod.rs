@@ -364,6 +364,7 @@ impl Llm for LocalLlm {
             usage: Usage {
                 tokens_in: g.prompt_tokens as u64,
                 tokens_out: g.output_tokens as u64,
+                estimated: false,
             },
             finish_reason: Some(g.finish_reason.to_string()),
             latency_ms: started.elapsed().as_millis() as u64,

@@ -64,6 +64,7 @@ fn llm(template: &str) -> Event {
             usage: Usage {
                 tokens_in: 3,
                 tokens_out: 4,
+                estimated: false,
             },
             finish_reason: None,
             latency_ms: 1,
@@ -297,6 +298,7 @@ fn a_recorded_trace_steps_by_event_and_phase() {
         llm_calls: 1,
         tokens_in: 3,
         tokens_out: 4,
+        tokens_estimated: false,
         wall_ms: 0,
         stop: StopReason::AgentEnded,
         cost_usd: None,

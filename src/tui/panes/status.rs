@@ -17,6 +17,7 @@ struct Counts {
     max_steps: u32,
     tokens_in: u64,
     tokens_out: u64,
+    tokens_estimated: bool,
 }
 
 fn counts(app: &App) -> Counts {
@@ -27,6 +28,7 @@ fn counts(app: &App) -> Counts {
         max_steps: 0,
         tokens_in: 0,
         tokens_out: 0,
+        tokens_estimated: false,
     };
     for e in app.shown() {
         match e {
@@ -41,6 +43,7 @@ fn counts(app: &App) -> Counts {
             } => {
                 c.tokens_in += r.usage.tokens_in;
                 c.tokens_out += r.usage.tokens_out;
+                c.tokens_estimated |= r.usage.estimated;
             }
             _ => {}
         }
@@ -98,7 +101,12 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App) {
         ),
         sep(),
         Span::styled(
-            format!("tok {}/{}", c.tokens_in, c.tokens_out),
+            format!(
+                "tok {}{}/{}",
+                if c.tokens_estimated { "~" } else { "" },
+                c.tokens_in,
+                c.tokens_out
+            ),
             t.style(Meaning::Muted),
         ),
         sep(),
