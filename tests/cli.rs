@@ -92,13 +92,14 @@ fn parse(line: &str) -> Value {
 }
 
 /// The keys of the summary line, as the README lists them.
-const SUMMARY_KEYS: [&str; 12] = [
+const SUMMARY_KEYS: [&str; 13] = [
     "success",
     "steps",
     "attempts",
     "llm_calls",
     "tokens_in",
     "tokens_out",
+    "tokens_estimated",
     "wall_ms",
     "stop",
     "cost_usd",
@@ -146,6 +147,10 @@ fn check_summary(summary: &Value, events: &[Event], who: &str) {
     };
     assert_eq!(summary["tokens_in"], json!(tokens(false)), "{who}");
     assert_eq!(summary["tokens_out"], json!(tokens(true)), "{who}");
+    let estimated = events
+        .iter()
+        .any(|e| matches!(e, Event::Llm { response: Some(r), .. } if r.usage.estimated));
+    assert_eq!(summary["tokens_estimated"], json!(estimated), "{who}");
     let bits: f64 = events
         .iter()
         .filter_map(|e| match e {
