@@ -60,6 +60,7 @@ fn answers(task: TaskId, fail: bool) -> Vec<String> {
         Family::Nav => "check",
         Family::Paint => "Check A",
         Family::StackSingle | Family::StackMultiple => "check inventory",
+        Family::Bridge => unreachable!("snapshots are of built-in tasks"),
     };
     env.step(probe);
     let mut seek = vec![probe.to_string()];

@@ -6,7 +6,7 @@
 //! environment is never reset.
 
 use super::ctx::{Ctx, Stop};
-use super::history::family_suffix;
+use super::history::{family_suffix, shown_examples};
 use super::sandbox::{CodeError, Limits, Method, Run, Value, Yield, extract_code};
 use crate::env::Family;
 use crate::trace::{NoteKind, Phase};
@@ -34,7 +34,10 @@ fn methods(family: Family) -> &'static [Method] {
         Method::new("check", &[]),
         Method::new("check_inventory", &[]),
     ];
+    // A bridged task's actions are free text: one method sends any of them.
+    const BRIDGE: &[Method] = &[Method::new("act", &["text"])];
     match family {
+        Family::Bridge => BRIDGE,
         Family::Arm => ARM,
         Family::Nav => NAV,
         Family::Paint => PAINT,
@@ -62,6 +65,7 @@ pub fn action_of(family: Family, method: &str, args: &[Value]) -> String {
         None => String::new(),
     };
     match (family, method) {
+        (Family::Bridge, _) => a(0),
         (Family::Arm, "move") => format!("Move {} {}", a(0), a(1)),
         (Family::Arm, "check") => "Check".to_string(),
         (Family::Nav, m) => m.replace('_', " "),
@@ -130,7 +134,11 @@ pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     let family = ctx.task().family();
     let suffix = family_suffix(ctx.task());
     let api = ctx.prompt_text(&format!("adaplanner/api_{suffix}"))?;
-    let example = ctx.prompt_text(&format!("adaplanner/example_{suffix}"))?;
+    let example = if family == Family::Bridge {
+        shown_examples(ctx, Phase::Code)?
+    } else {
+        ctx.prompt_text(&format!("adaplanner/example_{suffix}"))?
+    };
     let task_vars = [("api", api.as_str()), ("example", example.as_str())];
 
     // The first solution, then the original's syntax check of it.

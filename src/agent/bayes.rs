@@ -12,7 +12,11 @@ const AGREE_CAP: usize = 256;
 
 pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     let task = ctx.task();
-    let space = hypotheses::space(ctx.env().instance());
+    let Some(env) = ctx.env() else {
+        // A bridged task has no hypothesis space; the runner refuses it before we get here.
+        return Ok(());
+    };
+    let space = hypotheses::space(env.instance());
     let mut belief = Belief::uniform(task, space, &ctx.brief().observation);
     ctx.begin_attempt()?;
     ctx.note(

@@ -6,7 +6,8 @@ use super::control::{Control, Position, Update};
 use super::replay::Replay;
 use crate::bayes::Observer;
 use crate::env::parse::{self, Meta};
-use crate::env::{Env, Outcome, TaskId};
+use crate::env::world::{EnvState, Stepped};
+use crate::env::{Env, TaskId, World};
 use crate::llm::{CallScope, Llm, LlmError, Request, Response};
 use crate::prompt::{Prompt, PromptSet};
 use crate::trace::{Event, NoteKind, Phase, SuccessPhase, TraceWriter};
@@ -68,6 +69,11 @@ pub enum Stop {
     Prompt(String),
     /// A recorded prefix did not replay as recorded.
     Replay(String),
+    /// A bridge crashed, wrote a malformed line or missed its step timeout; the text says
+    /// which, with the tail of its stderr.
+    Env(String),
+    /// A bridge ended the episode without the goal (a lost game).
+    EnvDone,
 }
 
 /// How a plan's execution treats a failed action.
@@ -118,6 +124,8 @@ pub struct Brief {
     pub observation: String,
     pub action_pattern: String,
     pub uncertainty: String,
+    /// A bridged task's worked examples, when its bridge gives some.
+    pub examples: Option<String>,
 }
 
 /// Counters the runner reads for the summary.
@@ -134,7 +142,7 @@ pub struct Tally {
 }
 
 pub struct Ctx {
-    env: Env,
+    world: World,
     llm: Option<Arc<dyn Llm>>,
     /// The episode's identity, attached with the call's index to every live model request.
     episode: Option<String>,
@@ -153,12 +161,14 @@ pub struct Ctx {
     /// Recorded events still to be replayed before going live.
     replay: Replay,
     human: Option<tokio::sync::mpsc::Receiver<String>>,
+    /// A bridged world's state as the trace last recorded it.
+    env_state: Option<EnvState>,
 }
 
 impl std::fmt::Debug for Ctx {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Ctx")
-            .field("task", &self.env.task())
+            .field("task", &self.world.task())
             .field("tally", &self.tally)
             .field("events", &self.events.len())
             .finish_non_exhaustive()
@@ -167,7 +177,7 @@ impl std::fmt::Debug for Ctx {
 
 /// Everything a Ctx is built from (the runner fills it from an episode spec).
 pub struct CtxParts {
-    pub env: Env,
+    pub world: World,
     pub llm: Option<Arc<dyn Llm>>,
     /// The episode's identity for the response cache (`None`: requests are cached by their
     /// content alone).
@@ -188,7 +198,7 @@ pub struct CtxParts {
 impl Ctx {
     pub fn new(parts: CtxParts) -> Self {
         Ctx {
-            env: parts.env,
+            world: parts.world,
             llm: parts.llm,
             episode: parts.episode,
             prompts: parts.prompts,
@@ -205,20 +215,22 @@ impl Ctx {
             observer: parts.observer,
             replay: Replay::new(parts.replay),
             human: parts.human,
+            env_state: None,
         }
     }
 
     // ----- what agents may read -----
 
     pub fn task(&self) -> TaskId {
-        self.env.task()
+        self.world.task()
     }
     /// What every prompt says about the task.
     pub fn brief(&self) -> &Brief {
         &self.brief
     }
-    pub fn action_forms(&self) -> &'static [&'static str] {
-        self.env.action_forms()
+    /// Action forms for completion: the family's forms, or a bridge's admissible actions.
+    pub fn action_forms(&self) -> Vec<String> {
+        self.world.action_forms()
     }
     pub fn prompts(&self) -> &PromptSet {
         &self.prompts
@@ -274,10 +286,11 @@ impl Ctx {
         self.started.elapsed()
     }
 
-    /// The environment itself, for agents that are allowed to see it: the reference agent's
-    /// solver works on hypotheses built from the visible instance.
-    pub fn env(&self) -> &Env {
-        &self.env
+    /// The built-in environment itself, for agents that are allowed to see it: the reference
+    /// agent's solver works on hypotheses built from the visible instance. `None` for a
+    /// bridged task, which has no hypotheses.
+    pub fn env(&self) -> Option<&Env> {
+        self.world.builtin()
     }
 
     // ----- recording -----
@@ -311,6 +324,24 @@ impl Ctx {
             kind,
             text: text.into(),
         })
+    }
+
+    /// Records a bridged world's state for the playground when it changed (nothing for a
+    /// built-in task, whose state the playground computes itself).
+    pub(crate) fn note_env_state(&mut self) -> Result<(), Stop> {
+        let change = match &self.env_state {
+            None => EnvState::initial(&self.world),
+            Some(before) => EnvState::changed(&self.world, before),
+        };
+        let Some(change) = change else {
+            return Ok(());
+        };
+        // Plain strings always serialise.
+        let text = serde_json::to_string(&change).unwrap_or_default();
+        self.env_state
+            .get_or_insert_with(EnvState::default)
+            .update(change);
+        self.note(self.phase, NoteKind::EnvState, text)
     }
 
     /// Records an event the agent derived again in a replayed prefix, in place of its
@@ -367,12 +398,21 @@ impl Ctx {
     /// Resets the environment to the instance's initial state (LLM3's rule; the observer keeps
     /// what it knows).
     pub fn reset_env(&mut self) -> Result<(), Stop> {
-        self.env.reset();
+        let world = &mut self.world;
+        let reset = if world.is_bridged() {
+            off_runtime(|| world.reset())
+        } else {
+            world.reset()
+        };
+        if let Err(e) = reset {
+            return self.env_failed(e.to_string());
+        }
         if let Some(o) = self.observer.as_mut() {
             o.on_reset();
         }
         let attempt = self.tally.attempts;
-        self.derived(Event::Reset { attempt })
+        self.derived(Event::Reset { attempt })?;
+        self.note_env_state()
     }
 
     // ----- model calls -----
@@ -579,7 +619,16 @@ impl Ctx {
             return Err(Stop::StepBudget);
         }
         self.gate(phase).await?;
-        let outcome: Outcome = self.env.step(&action);
+        let world = &mut self.world;
+        let stepped = if world.is_bridged() {
+            off_runtime(|| world.step(&action))
+        } else {
+            world.step(&action)
+        };
+        let Stepped { outcome, done } = match stepped {
+            Ok(s) => s,
+            Err(e) => return self.env_failed(e.to_string()),
+        };
         self.replay
             .action(&action, &outcome.observation)
             .map_err(Stop::Replay)?;
@@ -594,6 +643,7 @@ impl Ctx {
             ok: outcome.ok,
             goal_reached: outcome.goal_reached,
         })?;
+        self.note_env_state()?;
         if let Some(o) = self.observer.as_mut()
             && let Some(b) = o.observe(&action, &outcome)
         {
@@ -608,12 +658,21 @@ impl Ctx {
             self.tally.success_phase = Some(SuccessPhase::of(phase));
             return Err(Stop::Success);
         }
+        if done {
+            return Err(Stop::EnvDone);
+        }
         Ok(Exchange {
             action,
             observation: outcome.observation,
             ok: outcome.ok,
             meta: false,
         })
+    }
+
+    /// Records why the environment failed and stops the episode with it.
+    fn env_failed<T>(&mut self, text: String) -> Result<T, Stop> {
+        self.note(self.phase, NoteKind::EnvError, text.clone())?;
+        Err(Stop::Env(text))
     }
 
     /// Runs a plan: task plans stop at the first failure, seeking plans run through; `End`
@@ -673,7 +732,18 @@ impl Ctx {
         self.replay.is_done()
     }
 
-    pub(crate) fn finish(self) -> Finished {
+    pub(crate) fn finish(mut self) -> Finished {
+        self.world.close();
         (self.events, self.trace, self.tally, self.observer)
+    }
+}
+
+/// Runs `f`, which may block on a bridge process for up to its timeout, without holding up
+/// the runtime's other tasks where the runtime can hand them to another thread.
+pub(crate) fn off_runtime<T>(f: impl FnOnce() -> T) -> T {
+    use tokio::runtime::{Handle, RuntimeFlavor};
+    match Handle::try_current() {
+        Ok(h) if h.runtime_flavor() == RuntimeFlavor::MultiThread => tokio::task::block_in_place(f),
+        _ => f(),
     }
 }

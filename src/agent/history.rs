@@ -27,7 +27,25 @@ pub fn family_suffix(task: crate::env::TaskId) -> &'static str {
         Family::Nav => "nav",
         Family::Paint => "paint",
         Family::StackSingle | Family::StackMultiple => "stack",
+        Family::Bridge => "bridge",
     }
+}
+
+/// The worked examples a bridged task's bridge gives, or an empty text when it gives none;
+/// which of the two is said in the trace.
+pub fn shown_examples(
+    ctx: &mut super::ctx::Ctx,
+    phase: crate::trace::Phase,
+) -> Result<String, super::ctx::Stop> {
+    let (text, note) = match ctx.brief().examples.clone() {
+        Some(ex) if !ex.trim().is_empty() => (ex, "examples: the bridge's own"),
+        _ => (
+            String::new(),
+            "zero-shot: the bridge gives no examples for this task",
+        ),
+    };
+    ctx.note(phase, crate::trace::NoteKind::Info, note)?;
+    Ok(text)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use super::AgentConfig;
 use super::ctx::{Ctx, Exchange, OnFailure, Stop};
-use super::history::{family_suffix, render};
+use super::history::{family_suffix, render, shown_examples};
 use super::plan::{parse_seek, parse_task, seek_schema, task_schema};
 use crate::trace::{NoteKind, Phase};
 
@@ -139,7 +139,11 @@ async fn plan(
         }
         PlanPrompt::Vanilla => ctx.prompt("vanilla/plan", &[("history", &h)])?,
         PlanPrompt::Icl => {
-            let demos = ctx.prompt_text(&format!("icl/demos_{}", family_suffix(ctx.task())))?;
+            let demos = if ctx.task().bridged().is_some() {
+                shown_examples(ctx, Phase::Plan)?
+            } else {
+                ctx.prompt_text(&format!("icl/demos_{}", family_suffix(ctx.task())))?
+            };
             ctx.prompt("icl/plan", &[("history", &h), ("demonstrations", &demos)])?
         }
     };

@@ -4,7 +4,7 @@
 //! line break, as ReAct's own code asks the model to stop.
 
 use super::ctx::{Ctx, Stop};
-use super::history::family_suffix;
+use super::history::{family_suffix, shown_examples};
 use crate::env::parse::{self, Meta};
 use crate::trace::{NoteKind, Phase};
 
@@ -19,11 +19,17 @@ pub fn action_of(text: &str) -> String {
 
 pub async fn run(ctx: &mut Ctx) -> Result<(), Stop> {
     ctx.begin_attempt()?;
-    let examples = ctx.prompt_text(&format!("react/example_{}", family_suffix(ctx.task())))?;
+    let bridged = ctx.task().bridged().is_some();
+    let (template, examples) = if bridged {
+        ("react/prompt_bridge", shown_examples(ctx, Phase::React)?)
+    } else {
+        let name = format!("react/example_{}", family_suffix(ctx.task()));
+        ("react/prompt", ctx.prompt_text(&name)?)
+    };
     let mut transcript = String::new();
     loop {
         let prompt = ctx.prompt(
-            "react/prompt",
+            template,
             &[("examples", &examples), ("transcript", &transcript)],
         )?;
         let text = ctx.llm_line(Phase::React, prompt).await?;

@@ -2,10 +2,11 @@
 //! agent, turns how it stopped into the summary.
 
 use super::control::{Control, Update};
-use super::ctx::{Brief, Ctx, CtxParts, Generation, Limits, Stop};
+use super::ctx::{Brief, Ctx, CtxParts, Generation, Limits, Stop, off_runtime};
 use super::{AgentConfig, AgentKind, run_agent};
 use crate::bayes::Observer;
-use crate::env::{Env, EnvError, SUITE, TaskId};
+use crate::env::world::OpenError;
+use crate::env::{EnvError, SUITE, TaskId, World};
 use crate::llm::Llm;
 use crate::prompt::PromptSet;
 use crate::trace::{Event, Header, StopReason, Summary, TraceError, TraceWriter};
@@ -64,6 +65,10 @@ impl EpisodeSpec {
 pub enum RunError {
     #[error(transparent)]
     Env(#[from] EnvError),
+    #[error(transparent)]
+    Open(#[from] OpenError),
+    #[error("the {0} agent needs a hypothesis space, which a bridged task does not have")]
+    NoHypotheses(AgentKind),
     #[error(transparent)]
     Trace(#[from] TraceError),
     #[error("the trace could not be written: {0}")]
@@ -142,7 +147,7 @@ pub fn now_rfc3339() -> String {
 /// to InfoSeeker always (its later seeking prompt carries it) and to a baseline under
 /// `--uncertain-prompt`; no agent gets other words about uncertainty.
 fn brief(
-    env: &Env,
+    env: &World,
     agent: AgentKind,
     config: &AgentConfig,
     prompts: &PromptSet,
@@ -158,17 +163,74 @@ fn brief(
         String::new()
     };
     Ok(Brief {
-        domain: env.domain().to_string(),
+        domain: env.domain(),
         goal: env.goal(),
         observation: env.initial_observation(),
         action_pattern: crate::env::grammar::action_pattern(env.task()),
         uncertainty,
+        examples: env.task().bridged().and_then(|b| b.info().examples.clone()),
+    })
+}
+
+/// The episode of a bridge that failed before the agent could start (it did not start, or
+/// spoke another protocol version): its header, the error with the bridge's stderr tail, and
+/// an `env_error` summary.
+fn failed_start(
+    header: Header,
+    mut trace: Option<TraceWriter>,
+    (trace_path, updates): (Option<PathBuf>, Option<UnboundedSender<Update>>),
+    error: String,
+) -> Result<EpisodeResult, RunError> {
+    let summary = Summary {
+        success: false,
+        steps: 0,
+        attempts: 0,
+        llm_calls: 0,
+        tokens_in: 0,
+        tokens_out: 0,
+        wall_ms: 0,
+        stop: StopReason::EnvError,
+        cost_usd: None,
+        bits_per_step: None,
+        failure: None,
+        success_phase: None,
+    };
+    let events = vec![
+        Event::Header(header),
+        Event::Note {
+            phase: crate::trace::Phase::Plan,
+            attempt: 0,
+            kind: crate::trace::NoteKind::EnvError,
+            text: error,
+        },
+        Event::Summary(summary.clone()),
+    ];
+    for (index, e) in events.iter().enumerate() {
+        if let Some(w) = trace.as_mut() {
+            w.write(e)?;
+        }
+        if let Some(tx) = &updates {
+            let _ = tx.send(Update::Event {
+                index,
+                event: e.clone(),
+            });
+        }
+    }
+    if let Some(tx) = &updates {
+        let _ = tx.send(Update::Finished(summary.clone()));
+    }
+    Ok(EpisodeResult {
+        summary,
+        events,
+        trace_path,
     })
 }
 
 /// Runs one episode to its verdict.
 pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
-    let env = Env::open(spec.task, spec.instance)?;
+    if spec.agent == AgentKind::Bayes && spec.task.bridged().is_some() {
+        return Err(RunError::NoHypotheses(spec.agent));
+    }
     let trace = match &spec.trace_path {
         Some(p) => Some(TraceWriter::create(p)?),
         None => None,
@@ -196,6 +258,16 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         started_at: now_rfc3339(),
     };
     let episode = episode_identity(&header);
+    // A bridge gets the episode's seed (0 without one): same seed, same episode.
+    let seed = spec.generation.seed.unwrap_or(0);
+    let env = match off_runtime(|| World::open(spec.task, spec.instance, seed)) {
+        Ok(w) => w,
+        Err(OpenError::Bridge(e)) => {
+            let at = (spec.trace_path.clone(), spec.updates.clone());
+            return failed_start(header, trace, at, e.to_string());
+        }
+        Err(e) => return Err(e.into()),
+    };
     let replay = match spec.replay {
         Some((events, upto)) => {
             let body: Vec<Event> = events
@@ -220,7 +292,7 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
     let brief = brief(&env, spec.agent, &spec.config, &spec.prompts)?;
     let updates = spec.updates.clone();
     let mut ctx = Ctx::new(CtxParts {
-        env,
+        world: env,
         llm: spec.llm.clone(),
         episode: Some(episode),
         prompts: spec.prompts,
@@ -236,6 +308,8 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
     });
     ctx.record(Event::Header(header))
         .map_err(|e| RunError::TraceWrite(format!("{e:?}")))?;
+    ctx.note_env_state()
+        .map_err(|e| RunError::TraceWrite(format!("{e:?}")))?;
 
     let outcome = run_agent(spec.agent, &spec.config, &mut ctx).await;
     let stop = match outcome {
@@ -248,6 +322,8 @@ pub async fn run_episode(spec: EpisodeSpec) -> Result<EpisodeResult, RunError> {
         Err(Stop::Cancelled) => StopReason::Cancelled,
         Err(Stop::Model(_)) => StopReason::ModelError,
         Err(Stop::Prompt(_)) => StopReason::PromptError,
+        Err(Stop::Env(_)) => StopReason::EnvError,
+        Err(Stop::EnvDone) => StopReason::EnvDone,
         Err(Stop::Trace(e)) => return Err(RunError::TraceWrite(e)),
         Err(Stop::Replay(e)) => return Err(RunError::Replay(e)),
     };

@@ -49,5 +49,7 @@ pub fn candidates(task: TaskId) -> Vec<Vec<String>> {
             out
         }
         Family::StackSingle | Family::StackMultiple => vec![s(&["check inventory"]), s(&["check"])],
+        // A bridged task has no hypotheses to probe.
+        Family::Bridge => Vec::new(),
     }
 }

@@ -236,6 +236,13 @@ pub fn parse_tasks(s: &str) -> Result<Vec<TaskId>, PlanError> {
             wanted.extend(family);
             continue;
         }
+        if let Some(bridge) = p.strip_suffix("/*")
+            && let Some(tasks) = crate::env::bridge::registry::tasks_of(bridge)
+        {
+            let tasks = tasks.map_err(|e| PlanError::Task(e.to_string()))?;
+            wanted.extend(tasks.into_iter().map(TaskId::Bridged));
+            continue;
+        }
         wanted.push(part.parse().map_err(|e: crate::env::EnvError| {
             PlanError::Task(format!("{e} (or 'all', or a family such as 'arm')"))
         })?);
@@ -243,10 +250,17 @@ pub fn parse_tasks(s: &str) -> Result<Vec<TaskId>, PlanError> {
     if wanted.is_empty() {
         return Err(PlanError::Task("no tasks given".to_string()));
     }
-    Ok(TaskId::ALL
+    // Built-in configurations in their table order, then bridged tasks as given.
+    let mut tasks: Vec<TaskId> = TaskId::ALL
         .into_iter()
         .filter(|t| wanted.contains(t))
-        .collect())
+        .collect();
+    for t in wanted {
+        if t.bridged().is_some() && !tasks.contains(&t) {
+            tasks.push(t);
+        }
+    }
+    Ok(tasks)
 }
 
 #[cfg(test)]

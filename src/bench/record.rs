@@ -68,6 +68,9 @@ pub fn from_result(key: &EpisodeKey, run_id: i64, result: &EpisodeResult) -> Opt
         StopReason::ModelError => MODEL_ERROR,
         // The template is the user's to fix; a rerun with the fixed prompt runs it again.
         StopReason::PromptError => ERROR,
+        // A bridge that failed is the environment's fault, not the agent's: a rerun runs the
+        // episode again.
+        StopReason::EnvError => ERROR,
         _ => FINISHED,
     };
     let to_i = |v: u64| i64::try_from(v).unwrap_or(i64::MAX);
@@ -79,16 +82,33 @@ pub fn from_result(key: &EpisodeKey, run_id: i64, result: &EpisodeResult) -> Opt
     let stop = serde_json::to_value(&s.stop)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string));
-    let error = (status == MODEL_ERROR).then(|| {
+    let env_error = (s.stop == StopReason::EnvError).then(|| {
         result
             .events
             .iter()
             .rev()
             .find_map(|e| match e {
-                Event::Llm { error: Some(e), .. } => Some(e.clone()),
+                Event::Note {
+                    kind: crate::trace::NoteKind::EnvError,
+                    text,
+                    ..
+                } => Some(text.clone()),
                 _ => None,
             })
-            .unwrap_or_else(|| "a model call failed".to_string())
+            .unwrap_or_else(|| "the environment failed".to_string())
+    });
+    let error = env_error.or_else(|| {
+        (status == MODEL_ERROR).then(|| {
+            result
+                .events
+                .iter()
+                .rev()
+                .find_map(|e| match e {
+                    Event::Llm { error: Some(e), .. } => Some(e.clone()),
+                    _ => None,
+                })
+                .unwrap_or_else(|| "a model call failed".to_string())
+        })
     });
     Some(EpisodeRecord {
         success: Some(s.success),

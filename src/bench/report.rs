@@ -311,10 +311,35 @@ impl Report {
         self.series(true)
     }
 
+    /// The table's task columns: the eleven configurations, then any bridged task stored.
+    fn columns(&self) -> Vec<TaskId> {
+        let mut cols = TaskId::ALL.to_vec();
+        for r in self.rows.values() {
+            for t in r.cells.keys() {
+                if t.bridged().is_some() && !cols.contains(t) {
+                    cols.push(*t);
+                }
+            }
+        }
+        cols
+    }
+
+    /// What the figures cannot say about bridged tasks, when the report has any.
+    fn bridged_caveat(&self) -> Option<&'static str> {
+        self.columns()
+            .iter()
+            .any(|t| t.bridged().is_some())
+            .then_some(
+                "Bridged tasks have no hypothesis space: the reference agent does not run on them \
+             and the ideal observer is absent, so they have no bits per step and no failure \
+             category.\n",
+            )
+    }
+
     /// Table 1: success rates with Wilson 95% intervals and n, in percent.
     pub fn success_table_md(&self) -> String {
         let mut head = self.head();
-        head.extend(TaskId::ALL.iter().map(|t| t.as_str().to_string()));
+        head.extend(self.columns().iter().map(|t| t.as_str().to_string()));
         head.push("all".to_string());
         let mut out = md_row(&head);
         out.push_str(&md_row(&vec!["---".to_string(); head.len()]));
@@ -327,7 +352,7 @@ impl Report {
                 }
                 None => "–".to_string(),
             };
-            for t in TaskId::ALL {
+            for t in self.columns() {
                 cells.push(r.cells.get(&t).map_or("–".to_string(), fmt));
             }
             cells.push(fmt(&r.total()));
@@ -339,7 +364,7 @@ impl Report {
     /// Mean interaction steps of the successful episodes.
     pub fn steps_table_md(&self) -> String {
         let mut head = self.head();
-        head.extend(TaskId::ALL.iter().map(|t| t.as_str().to_string()));
+        head.extend(self.columns().iter().map(|t| t.as_str().to_string()));
         head.push("all".to_string());
         let mut out = md_row(&head);
         out.push_str(&md_row(&vec!["---".to_string(); head.len()]));
@@ -349,7 +374,7 @@ impl Report {
         };
         for (k, r) in &self.rows {
             let mut cells = self.lead(k);
-            for t in TaskId::ALL {
+            for t in self.columns() {
                 cells.push(fmt(r.cells.get(&t)));
             }
             cells.push(fmt(Some(&r.total())));
@@ -362,7 +387,7 @@ impl Report {
     /// successes stored without it).
     pub fn phases_table_md(&self) -> String {
         let mut head = self.head();
-        head.extend(TaskId::ALL.iter().map(|t| t.as_str().to_string()));
+        head.extend(self.columns().iter().map(|t| t.as_str().to_string()));
         head.push("all".to_string());
         let mut out = md_row(&head);
         out.push_str(&md_row(&vec!["---".to_string(); head.len()]));
@@ -378,7 +403,7 @@ impl Report {
         };
         for (k, r) in &self.rows {
             let mut cells = self.lead(k);
-            for t in TaskId::ALL {
+            for t in self.columns() {
                 cells.push(r.cells.get(&t).map_or("–".to_string(), fmt));
             }
             cells.push(fmt(&r.total()));
@@ -445,6 +470,9 @@ impl Report {
                 "{unfinished} episodes are stored unfinished (model or run errors) and are not counted; rerunning the bench retries them.\n"
             );
         }
+        if let Some(caveat) = self.bridged_caveat() {
+            let _ = writeln!(out, "{caveat}");
+        }
         if self.duplicates > 0 {
             let _ = writeln!(
                 out,
@@ -485,12 +513,12 @@ impl Report {
             "model".to_string(),
             "setting".to_string(),
         ];
-        for t in TaskId::ALL.iter().map(|t| t.as_str()).chain(["all"]) {
+        for t in self.columns().iter().map(|t| t.as_str()).chain(["all"]) {
             for suffix in ["rate", "low", "high", "n", "mean_steps_to_success"] {
                 head.push(format!("{t} {suffix}"));
             }
         }
-        for t in TaskId::ALL.iter().map(|t| t.as_str()).chain(["all"]) {
+        for t in self.columns().iter().map(|t| t.as_str()).chain(["all"]) {
             for suffix in [
                 "successes_seek",
                 "successes_task",
@@ -503,7 +531,8 @@ impl Report {
         for (k, r) in &self.rows {
             let mut cells = vec![k.agent.clone(), k.model.clone(), k.setting.clone()];
             let total = r.total();
-            let all: Vec<Cell> = TaskId::ALL
+            let all: Vec<Cell> = self
+                .columns()
                 .iter()
                 .map(|t| r.cells.get(t).cloned().unwrap_or_default())
                 .chain([total])

@@ -2,7 +2,7 @@
 //! line; answers go to stdout, for a person (a prompt, step counts) or as JSON lines.
 
 use crate::env::parse::{self, Meta};
-use crate::env::{Env, TaskId};
+use crate::env::{TaskId, World};
 use anyhow::Context;
 use clap::Args;
 use serde_json::json;
@@ -13,7 +13,7 @@ use std::process::ExitCode;
 pub struct EnvArgs {
     /// Task id (see `infoseeker list tasks`).
     pub task: String,
-    /// Instance index, 0 to 49.
+    /// Instance index, 0 to 49 (a bridged task: below its instance count).
     #[arg(long, short, default_value_t = 0)]
     pub instance: usize,
     /// One JSON object per line instead of text for a person.
@@ -38,7 +38,7 @@ impl EnvArgs {
 
 pub fn run(args: EnvArgs) -> anyhow::Result<ExitCode> {
     let task: TaskId = args.task.parse()?;
-    let mut env = Env::open(task, args.instance)?;
+    let mut env = World::open(task, args.instance, 0)?;
     let stdin = std::io::stdin();
     let interactive = !args.json && stdin.is_terminal();
     let mut out = std::io::stdout().lock();
@@ -56,9 +56,11 @@ pub fn run(args: EnvArgs) -> anyhow::Result<ExitCode> {
             args.instance,
             crate::env::SUITE
         )?;
-        writeln!(out, "{}\n", env.domain().trim_end())?;
-        writeln!(out, "Goal: {}\n", env.goal())?;
-        writeln!(out, "{}\n", env.initial_observation())?;
+        // A bridge's words are outside text: made inert before the terminal sees them.
+        let clean = crate::text::sanitize;
+        writeln!(out, "{}\n", clean(env.domain().trim_end()))?;
+        writeln!(out, "Goal: {}\n", clean(&env.goal()))?;
+        writeln!(out, "{}\n", clean(&env.initial_observation()))?;
         if interactive {
             writeln!(
                 out,
@@ -95,10 +97,23 @@ pub fn run(args: EnvArgs) -> anyhow::Result<ExitCode> {
             }
             None => {}
         }
-        let outcome = env.step(action);
+        let stepped = match env.step(action) {
+            Ok(s) => s,
+            Err(e) => {
+                if args.json {
+                    writeln!(
+                        out,
+                        "{}",
+                        json!({"step": steps, "action": action, "error": e.to_string()})
+                    )?;
+                }
+                return Err(e.into());
+            }
+        };
+        let outcome = stepped.outcome;
         steps += 1;
         reached = outcome.goal_reached;
-        let done = reached || steps >= args.max_steps;
+        let done = reached || stepped.done || steps >= args.max_steps;
         if args.json {
             let line = json!({
                 "step": steps, "action": action, "observation": outcome.observation,

@@ -17,11 +17,26 @@ pub fn run(args: ListArgs) -> anyhow::Result<ExitCode> {
             for t in TaskId::ALL {
                 println!("{t}");
             }
+            for name in crate::env::bridge::registry::names() {
+                match crate::env::bridge::registry::tasks_of(&name) {
+                    Some(Ok(tasks)) => {
+                        for t in tasks {
+                            println!("{}", t.id());
+                        }
+                    }
+                    Some(Err(e)) => eprintln!("{e}"),
+                    None => {}
+                }
+            }
         }
         Listing::Agents => {
             for a in crate::agent::AgentKind::ALL {
                 println!("{:<15} {}", a.as_str(), a.describe());
             }
+            println!(
+                "(bridged tasks: every agent but bayes, which needs the hypotheses only the \
+                 built-in tasks have; the ideal observer is absent there too)"
+            );
         }
         Listing::Models => return super::list_models::run(args.check),
     }

@@ -2,6 +2,7 @@
 
 pub mod ask;
 pub mod bench_cmd;
+pub mod bridges;
 pub mod env_cmd;
 pub mod list;
 pub mod list_models;
@@ -24,6 +25,10 @@ use std::process::ExitCode;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// A bridge file to register environments from (default: bridges.toml in the user's
+    /// configuration directory, when it exists).
+    #[arg(long, global = true, value_name = "FILE")]
+    pub bridges: Option<std::path::PathBuf>,
     /// With no subcommand, the playground's options (`infoseeker --task nav/basic`).
     #[command(flatten)]
     pub play: play::PlayArgs,
@@ -62,6 +67,7 @@ pub struct ListArgs {
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    bridges::register(cli.bridges.as_deref())?;
     match cli.command {
         Some(Command::Env(a)) => env_cmd::run(a),
         Some(Command::Run(a)) => run_cmd::run(a),

@@ -63,11 +63,11 @@ fn default_model(agent: AgentKind) -> String {
 
 pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
     let task: TaskId = args.task.parse()?;
-    if args.instance >= crate::env::INSTANCES {
+    if args.instance >= task.instances() {
         anyhow::bail!(
             "instance {} is out of range: instances are 0 to {}",
             args.instance,
-            crate::env::INSTANCES - 1
+            task.instances().saturating_sub(1)
         );
     }
     let agent: AgentKind = args.agent.parse()?;

@@ -145,8 +145,9 @@ fn print_update(u: &Update, json: bool) {
     }
     match event {
         // The plan's actions follow, one line each; the summary ends the transcript below.
+        // A bridge's state is the playground's drawing (and its hidden truth): not printed.
         Event::Note {
-            kind: NoteKind::Plan,
+            kind: NoteKind::Plan | NoteKind::EnvState,
             ..
         }
         | Event::Summary(_) => {}

@@ -25,5 +25,7 @@ pub fn action_pattern(task: TaskId) -> String {
                 "^(pick up {colour} from (stack [1-4]|inventory)|place {colour} (on stack [1-4]|in inventory)|check|check inventory|help)$"
             )
         }
+        // A bridge's actions are free text on one line.
+        Family::Bridge => "^[^\\n]{1,200}$".to_string(),
     }
 }

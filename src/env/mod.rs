@@ -4,6 +4,7 @@
 //! Each family lives in its own file and implements [`Dynamics`]; this module only dispatches.
 
 pub mod arm;
+pub mod bridge;
 pub mod colour;
 pub mod grammar;
 pub mod nav;
@@ -11,6 +12,7 @@ pub mod paint;
 pub mod parse;
 pub mod rng;
 pub mod stack;
+pub mod world;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -18,7 +20,9 @@ use sha2::{Digest, Sha256};
 use std::fmt;
 use std::str::FromStr;
 
+pub use bridge::BridgedTask;
 pub use rng::SuiteRng;
+pub use world::World;
 
 /// Version of the instance suite. Any change to generation, answers or descriptions that
 /// alters an instance bumps it; it is printed in every trace and result.
@@ -26,7 +30,7 @@ pub const SUITE: &str = "v1";
 /// Instances per configuration, indices `0..INSTANCES`.
 pub const INSTANCES: usize = 50;
 
-/// The five task families.
+/// The five task families, and the tasks of registered bridges.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Family {
@@ -35,6 +39,8 @@ pub enum Family {
     Nav,
     StackSingle,
     StackMultiple,
+    /// A task served by a bridge process (`NAME/TASK`).
+    Bridge,
 }
 
 impl Family {
@@ -45,11 +51,12 @@ impl Family {
             Family::Nav => "nav",
             Family::StackSingle => "stack-single",
             Family::StackMultiple => "stack-multiple",
+            Family::Bridge => "bridge",
         }
     }
 }
 
-/// The eleven task configurations of the benchmark.
+/// The eleven task configurations of the benchmark, and the tasks of registered bridges.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum TaskId {
     ArmBasic,
@@ -63,6 +70,8 @@ pub enum TaskId {
     StackSinglePerturbed,
     StackMultipleBasic,
     StackMultiplePerturbed,
+    /// A bridge's task, `NAME/TASK`.
+    Bridged(BridgedTask),
 }
 
 impl TaskId {
@@ -94,6 +103,7 @@ impl TaskId {
             TaskId::StackSinglePerturbed => "stack-single/perturbed",
             TaskId::StackMultipleBasic => "stack-multiple/basic",
             TaskId::StackMultiplePerturbed => "stack-multiple/perturbed",
+            TaskId::Bridged(b) => b.id(),
         }
     }
 
@@ -106,11 +116,31 @@ impl TaskId {
             TaskId::NavBasic | TaskId::NavPerturbed => Family::Nav,
             TaskId::StackSingleBasic | TaskId::StackSinglePerturbed => Family::StackSingle,
             TaskId::StackMultipleBasic | TaskId::StackMultiplePerturbed => Family::StackMultiple,
+            TaskId::Bridged(_) => Family::Bridge,
+        }
+    }
+
+    /// The bridged task, for tasks served by a bridge.
+    pub fn bridged(self) -> Option<BridgedTask> {
+        match self {
+            TaskId::Bridged(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// How many instances the task has (indices `0..instances()`).
+    pub fn instances(self) -> usize {
+        match self {
+            TaskId::Bridged(b) => b.info().instances,
+            _ => INSTANCES,
         }
     }
 
     /// Whether the configuration hides something from the agent beyond the basic version.
     pub fn is_perturbed(self) -> bool {
+        if let TaskId::Bridged(b) = self {
+            return b.info().perturbed;
+        }
         !matches!(
             self,
             TaskId::ArmBasic
@@ -137,10 +167,14 @@ impl FromStr for TaskId {
     type Err = EnvError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let wanted = s.trim().to_ascii_lowercase();
-        TaskId::ALL
-            .into_iter()
-            .find(|t| t.as_str() == wanted)
-            .ok_or_else(|| EnvError::UnknownTask(s.to_string()))
+        if let Some(t) = TaskId::ALL.into_iter().find(|t| t.as_str() == wanted) {
+            return Ok(t);
+        }
+        match bridge::registry::lookup(&wanted) {
+            Some(Ok(b)) => Ok(TaskId::Bridged(b)),
+            Some(Err(e)) => Err(EnvError::Bridge(e.to_string())),
+            None => Err(EnvError::UnknownTask(s.to_string())),
+        }
     }
 }
 
@@ -159,10 +193,15 @@ impl<'de> Deserialize<'de> for TaskId {
 
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum EnvError {
-    #[error("unknown task '{0}'; the tasks are: {all}", all = TaskId::ALL.map(TaskId::as_str).join(", "))]
+    #[error("unknown task '{0}'; the tasks are: {all}, and NAME/TASK of a registered bridge", all = TaskId::ALL.map(TaskId::as_str).join(", "))]
     UnknownTask(String),
-    #[error("instance {index} is out of range: {task} has instances 0 to {}", INSTANCES - 1)]
+    #[error("instance {index} is out of range: {task} has instances 0 to {}", task.instances().saturating_sub(1))]
     InstanceOutOfRange { task: TaskId, index: usize },
+    /// A bridge could not be started or asked for its tasks.
+    #[error("{0}")]
+    Bridge(String),
+    #[error("{0} is served by a bridge: it has no built-in instances, hypotheses or solver")]
+    Bridged(TaskId),
     #[error("the instance does not belong to task {0}")]
     WrongFamily(TaskId),
 }
@@ -298,6 +337,7 @@ fn family_matches(task: TaskId, instance: &Instance) -> bool {
         Family::Nav => "nav",
         Family::Paint => "paint",
         Family::StackSingle | Family::StackMultiple => "stack",
+        Family::Bridge => return false,
     };
     family_of(instance) == want
 }
@@ -309,6 +349,9 @@ pub fn instance_rng(task: TaskId, index: usize) -> SuiteRng {
 
 /// Generates instance `index` of `task` (deterministic: same inputs, same instance).
 pub fn instance(task: TaskId, index: usize) -> Result<Instance, EnvError> {
+    if task.bridged().is_some() {
+        return Err(EnvError::Bridged(task));
+    }
     if index >= INSTANCES {
         return Err(EnvError::InstanceOutOfRange { task, index });
     }
@@ -320,6 +363,7 @@ pub fn instance(task: TaskId, index: usize) -> Result<Instance, EnvError> {
         Family::StackSingle | Family::StackMultiple => {
             Instance::Stack(stack::StackEnv::generate(task, &mut rng))
         }
+        Family::Bridge => return Err(EnvError::Bridged(task)),
     })
 }
 

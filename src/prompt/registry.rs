@@ -50,6 +50,11 @@ pub static BUILTIN: &[TemplateSpec] = &[
         ["examples", "goal", "observation", "transcript"],
         ["domain", "uncertainty"]
     ),
+    template!(
+        "react/prompt_bridge",
+        ["examples", "goal", "observation", "transcript"],
+        ["domain", "uncertainty"]
+    ),
     template!("react/example_arm", [], []),
     template!("react/example_nav", [], []),
     template!("react/example_paint", [], []),
@@ -70,6 +75,7 @@ pub static BUILTIN: &[TemplateSpec] = &[
     template!("adaplanner/api_nav", [], []),
     template!("adaplanner/api_paint", [], []),
     template!("adaplanner/api_stack", [], []),
+    template!("adaplanner/api_bridge", [], []),
     template!("adaplanner/example_arm", [], []),
     template!("adaplanner/example_nav", [], []),
     template!("adaplanner/example_paint", [], []),

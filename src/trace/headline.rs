@@ -42,6 +42,8 @@ impl StopReason {
             StopReason::ModelError => "model error",
             StopReason::PromptError => "prompt error",
             StopReason::Cancelled => "cancelled",
+            StopReason::EnvError => "environment error",
+            StopReason::EnvDone => "the environment ended the episode",
         }
     }
 }

@@ -136,6 +136,11 @@ pub enum StopReason {
     /// A prompt could not be rendered (an edited or overridden template).
     PromptError,
     Cancelled,
+    /// A bridge crashed, wrote a malformed line, missed its timeout or spoke another
+    /// protocol version (the trace's last note says which, with its stderr tail).
+    EnvError,
+    /// A bridge ended the episode without the goal.
+    EnvDone,
 }
 
 /// One line of a trace after the header.
@@ -218,6 +223,11 @@ pub enum NoteKind {
     ModelError,
     /// A prompt that could not be rendered; the text is the error.
     PromptError,
+    /// A bridge that failed; the text is the error with the tail of its stderr.
+    EnvError,
+    /// A bridged task's state for the playground (goal, drawing, admissible actions, hidden
+    /// truth), as JSON; no agent reads it.
+    EnvState,
     /// Anything else worth showing.
     Info,
 }
@@ -235,6 +245,8 @@ impl NoteKind {
             NoteKind::CodeError => "code error",
             NoteKind::ModelError => "model error",
             NoteKind::PromptError => "prompt error",
+            NoteKind::EnvError => "environment error",
+            NoteKind::EnvState => "environment state",
             NoteKind::Info => "note",
         }
     }

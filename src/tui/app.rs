@@ -76,6 +76,9 @@ pub struct Scene {
     pub last_observation: Option<String>,
     /// Why there is no drawing.
     pub error: Option<String>,
+    /// A bridged task's state as its trace records it (its drawing, admissible actions and
+    /// hidden truth); `None` for a built-in task.
+    pub bridged: Option<crate::env::world::EnvState>,
 }
 
 /// The panes, in tab order.
@@ -236,10 +239,11 @@ impl App {
     }
 
     /// The action forms of the current task, for completion.
-    pub fn action_forms(&self) -> &'static [&'static str] {
-        match &self.base_env {
-            Some(Ok(env)) => env.action_forms(),
-            _ => &[],
+    pub fn action_forms(&self) -> Vec<String> {
+        match (&self.base_env, &self.scene.bridged) {
+            (Some(Ok(env)), _) => env.action_forms().iter().map(|f| f.to_string()).collect(),
+            (_, Some(state)) => state.actions.clone().unwrap_or_default(),
+            _ => Vec::new(),
         }
     }
 
@@ -250,6 +254,9 @@ impl App {
     // ----- starting episodes -----
 
     fn base_env(&mut self) -> Result<Env, String> {
+        if self.setup.task.bridged().is_some() {
+            return Err("a bridged task is drawn from its trace".to_string());
+        }
         let (task, instance) = (self.setup.task, self.setup.instance);
         self.base_env
             .get_or_insert_with(|| Env::open(task, instance).map_err(|e| e.to_string()))
@@ -340,6 +347,10 @@ impl App {
         } else {
             self.events[..=upto].to_vec()
         };
+        if self.setup.task.bridged().is_some() {
+            self.scene = bridged_scene(&shown);
+            return;
+        }
         self.scene = match base {
             Err(e) => Scene {
                 error: Some(e),
@@ -370,6 +381,7 @@ impl App {
                     goal: env.goal(),
                     last_observation: last,
                     error: None,
+                    bridged: None,
                 }
             }
         };
@@ -717,7 +729,8 @@ impl App {
             Action::Submit => self.submit(),
             Action::Complete => {
                 let forms = self.action_forms();
-                self.input.complete(forms);
+                let forms: Vec<&str> = forms.iter().map(String::as_str).collect();
+                self.input.complete(&forms);
             }
             Action::HistoryPrev => self.input.history_prev(),
             Action::HistoryNext => self.input.history_next(),
@@ -923,3 +936,32 @@ impl App {
 
 #[cfg(test)]
 mod tests;
+
+/// A bridged task's scene from its trace: the recorded states folded up to the viewed event,
+/// the last answer after them.
+fn bridged_scene(shown: &[Event]) -> Scene {
+    let mut state = crate::env::world::EnvState::default();
+    let mut last = None;
+    for e in shown {
+        match e {
+            Event::Note {
+                kind: crate::trace::NoteKind::EnvState,
+                text,
+                ..
+            } => {
+                if let Ok(s) = serde_json::from_str(text) {
+                    state.update(s);
+                }
+            }
+            Event::Action { observation, .. } => last = Some(observation.clone()),
+            Event::Reset { .. } => last = None,
+            _ => {}
+        }
+    }
+    Scene {
+        goal: state.goal.clone().unwrap_or_default(),
+        last_observation: last,
+        bridged: Some(state),
+        ..Scene::default()
+    }
+}

@@ -37,7 +37,12 @@ pub struct Picker {
 
 impl Picker {
     pub fn tasks(current: TaskId) -> Self {
-        let items: Vec<(String, String)> = TaskId::ALL
+        // The built-in configurations, and the bridged task being played.
+        let mut tasks = TaskId::ALL.to_vec();
+        if current.bridged().is_some() {
+            tasks.push(current);
+        }
+        let items: Vec<(String, String)> = tasks
             .iter()
             .map(|t| {
                 let what = if t.is_perturbed() {
@@ -48,7 +53,7 @@ impl Picker {
                 (t.as_str().to_string(), what.to_string())
             })
             .collect();
-        let selected = TaskId::ALL.iter().position(|t| *t == current).unwrap_or(0);
+        let selected = tasks.iter().position(|t| *t == current).unwrap_or(0);
         Picker {
             kind: PickerKind::Task,
             items,

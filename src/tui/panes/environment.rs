@@ -77,8 +77,41 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App, focused: bool) {
         (Some(View::Nav(v)), h) => nav::draw(frame, body, app, v, h.and_then(as_nav)),
         (Some(View::Paint(v)), h) => paint::draw(frame, body, app, v, h.and_then(as_paint)),
         (Some(View::Stack(v)), h) => stack::draw(frame, body, app, v, h.and_then(as_stack)),
-        (None, _) => {}
+        (None, _) => {
+            if let Some(state) = &scene.bridged {
+                bridged(frame, body, app, state);
+            }
+        }
     }
+}
+
+/// A bridged task: the bridge's drawing (or its last answer), and its truth when revealed.
+/// `span` makes the bridge's text inert before it is drawn.
+fn bridged(frame: &mut Frame, area: Rect, app: &App, state: &crate::env::world::EnvState) {
+    let t = &app.theme;
+    let text = state.view.as_deref().unwrap_or("");
+    let mut lines: Vec<Line> = text
+        .lines()
+        .map(|l| Line::from(span(l, t.style(Meaning::Text))))
+        .collect();
+    if app.reveal {
+        lines.push(Line::from(""));
+        match &state.truth {
+            Some(truth) => {
+                lines.push(Line::from(span("truth", t.style(Meaning::Warning))));
+                lines.extend(
+                    truth
+                        .lines()
+                        .map(|l| Line::from(span(l, t.style(Meaning::Warning)))),
+                );
+            }
+            None => lines.push(Line::from(span(
+                "this bridge tells no hidden truth",
+                t.style(Meaning::Muted),
+            ))),
+        }
+    }
+    frame.render_widget(Paragraph::new(wrap(&lines, area.width)), area);
 }
 
 fn as_arm(h: &Hidden) -> Option<&crate::env::arm::ArmHidden> {

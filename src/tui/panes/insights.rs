@@ -59,10 +59,12 @@ pub fn belief_lines(app: &App) -> Vec<Line<'static>> {
         })
         .collect();
     let Some(&(step, hyps, entropy, _)) = beliefs.last() else {
-        return vec![Line::from(span(
-            "no observer reports in this trace",
-            t.style(Meaning::Muted),
-        ))];
+        let why = if app.setup.task.bridged().is_some() {
+            "no ideal observer: a bridged task has no hypotheses to weigh"
+        } else {
+            "no observer reports in this trace"
+        };
+        return vec![Line::from(span(why, t.style(Meaning::Muted)))];
     };
     let known: f64 = beliefs.iter().map(|b| b.3).sum();
     let mut out = vec![
