@@ -188,6 +188,7 @@ fn failed_start(
         llm_calls: 0,
         tokens_in: 0,
         tokens_out: 0,
+        tokens_estimated: false,
         wall_ms: 0,
         stop: StopReason::EnvError,
         cost_usd: None,
