@@ -359,3 +359,137 @@ fn complete_streams_the_same_text_it_returns() {
     assert!(resp.usage.tokens_out >= 1 && resp.usage.tokens_out <= 12);
     assert_eq!(llm.name(), "local");
 }
+
+/// A long system turn (several hundred tokens: more than one attention span) shared by the
+/// prefix and batching tests.
+fn long_system() -> String {
+    "You plan for a robot arm over a table with a red, a blue and a green block. The controller \
+     reads a target, moves the gripper there and reports where it believes it went; a camera \
+     checks that position, and the two may disagree. "
+        .repeat(8)
+}
+
+fn greedy(messages: Vec<Message>, max_tokens: u32) -> Request {
+    Request {
+        messages,
+        max_tokens: Some(max_tokens),
+        ..Request::default()
+    }
+}
+
+/// An episode's second call starts with the first call's prompt and answer: it reads only the
+/// new tokens, and its greedy answer is the one a cold read gives.
+#[test]
+fn a_shared_prefix_is_read_once_and_answers_do_not_change() {
+    let Some((_turn, llm)) = llm() else { return };
+    let cancel = AtomicBool::new(false);
+    let first = vec![
+        Message::system(long_system()),
+        Message::user("Where should the gripper go first? Answer in one sentence."),
+    ];
+    llm.clear_cache();
+    let a = llm
+        .generate(&greedy(first.clone(), 24), &mut |_| {}, &cancel)
+        .expect("first call");
+    assert_eq!(a.reused_tokens, 0);
+    assert!(a.prompt_tokens > 256, "{} prompt tokens", a.prompt_tokens);
+    let mut second = first;
+    second.push(Message::assistant(a.text.clone()));
+    second.push(Message::user(
+        "The camera says the gripper is 3 cm left of the target. What next?",
+    ));
+    let warm = llm
+        .generate(&greedy(second.clone(), 32), &mut |_| {}, &cancel)
+        .expect("second call");
+    assert!(
+        warm.reused_tokens >= a.prompt_tokens,
+        "reused {} of {} (the first prompt had {})",
+        warm.reused_tokens,
+        warm.prompt_tokens,
+        a.prompt_tokens
+    );
+    llm.clear_cache();
+    let cold = llm
+        .generate(&greedy(second, 32), &mut |_| {}, &cancel)
+        .expect("cold call");
+    assert_eq!(cold.reused_tokens, 0);
+    assert_eq!(warm.text, cold.text);
+    assert_eq!(warm.output_tokens, cold.output_tokens);
+    assert!(llm.kept_positions() > 0);
+}
+
+/// Four calls at once are decoded together, and each greedy answer is the one it gets alone.
+#[test]
+fn concurrent_calls_decode_together_with_their_solo_answers() {
+    let Some((_turn, llm)) = llm() else { return };
+    let cancel = AtomicBool::new(false);
+    let asks = [
+        "Name the first move.",
+        "Which block is nearest the gripper?",
+        "Say what the camera is for.",
+        "Write one short plan step.",
+    ];
+    let request = |i: usize| {
+        let system = if i % 2 == 0 {
+            long_system()
+        } else {
+            "You plan for a robot arm.".to_string()
+        };
+        greedy(vec![Message::system(system), Message::user(asks[i])], 20)
+    };
+    let solo: Vec<String> = (0..asks.len())
+        .map(|i| {
+            llm.clear_cache();
+            generate(llm, &request(i))
+        })
+        .collect();
+    llm.clear_cache();
+    let barrier = std::sync::Barrier::new(asks.len());
+    let together: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..asks.len())
+            .map(|i| {
+                let (barrier, cancel, req) = (&barrier, &cancel, request(i));
+                s.spawn(move || {
+                    barrier.wait();
+                    llm.generate(&req, &mut |_| {}, cancel).expect("runs")
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("thread"))
+            .collect()
+    });
+    let peak = together.iter().map(|g| g.peak_batch).max().unwrap_or(0);
+    assert!(peak >= 2, "the calls never shared a pass (peak {peak})");
+    for (i, g) in together.iter().enumerate() {
+        assert_eq!(g.text, solo[i], "answer {i} alone and in the batch");
+    }
+}
+
+/// The thread count changes no logit, over a context longer than one attention span.
+#[test]
+fn thread_count_never_changes_the_logits() {
+    let Some((_turn, llm)) = llm() else { return };
+    let text = infoseeker::llm::local::chat_template::render(&[Message::user(long_system())]);
+    let ids = llm.tokenizer().encode(&text).expect("encode");
+    assert!(
+        ids.len() > infoseeker::llm::local::model::SPAN,
+        "{}",
+        ids.len()
+    );
+    let threads = llm.threads() + 1;
+    let other = LocalLlm::load_with(
+        llm.path(),
+        infoseeker::llm::local::LoadOptions {
+            threads,
+            ..Default::default()
+        },
+    )
+    .expect("loads with another thread count");
+    assert_eq!(other.threads(), threads);
+    assert_eq!(
+        other.logits(&ids).expect("logits"),
+        llm.logits(&ids).expect("logits")
+    );
+}

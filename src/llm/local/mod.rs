@@ -1,10 +1,13 @@
 //! The `local` backend: SmolLM2-135M-Instruct run in-process from its GGUF file, with the
-//! model's chat template, a prefix-reusing KV cache, seeded sampling and schema-constrained
-//! decoding (the default whenever a request carries a schema).
+//! model's chat template, the caches of recent calls reused by prompts that start the same way,
+//! concurrent calls decoded together, seeded sampling and schema-constrained decoding (the
+//! default whenever a request carries a schema).
 
+mod batch;
 pub mod chat_template;
 pub mod constrain;
 pub mod fetch;
+pub mod kept;
 pub mod model;
 pub mod quant;
 pub mod sampler;
@@ -16,13 +19,16 @@ pub use model::LoadOptions;
 
 use super::{Llm, LlmError, Request, Response, TokenSink, Usage};
 use async_trait::async_trait;
-use constrain::{Constrainer, Next};
-use model::{KvCache, Model};
+use batch::{Event, Job};
+use constrain::Constrainer;
+use kept::KeptCaches;
+use model::Model;
 use sampler::Sampler;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use tokenizer::GgufTokenizer;
 
 /// The backend name in errors and specs.
@@ -30,7 +36,15 @@ const BACKEND: &str = "local";
 /// Answer length when a request sets none.
 pub const DEFAULT_MAX_TOKENS: u32 = 768;
 
-/// The embedded model, loaded once and shared by every call (calls run one at a time).
+/// Positions of keys and values kept from finished calls for later prompts, by default
+/// (about 23 KB each: 190 MB, four prompts of 2,000 tokens).
+pub const DEFAULT_KEPT_POSITIONS: usize = 8_192;
+
+/// How often a waiting caller looks at its cancel flag.
+const CANCEL_POLL: Duration = Duration::from_millis(10);
+
+/// The embedded model, loaded once and shared by every call; concurrent calls are decoded
+/// together by one thread (see `batch.rs`).
 #[derive(Clone)]
 pub struct LocalLlm {
     engine: Arc<Engine>,
@@ -38,10 +52,12 @@ pub struct LocalLlm {
 
 struct Engine {
     path: PathBuf,
-    model: Model,
-    tokenizer: GgufTokenizer,
+    model: Arc<Model>,
+    tokenizer: Arc<GgufTokenizer>,
     constrainer: Constrainer,
-    cache: Mutex<Option<KvCache>>,
+    /// Where jobs go to the decoding thread; it stops when this is dropped.
+    jobs: mpsc::Sender<Job>,
+    kept: Arc<Mutex<KeptCaches>>,
 }
 
 impl std::fmt::Debug for LocalLlm {
@@ -59,11 +75,23 @@ pub struct Generation {
     /// `stop` (end of turn, a stop string or a complete structured answer) or `length`.
     pub finish_reason: &'static str,
     pub prompt_tokens: usize,
-    /// Prompt tokens whose keys and values were already cached from the previous call.
+    /// Prompt tokens whose keys and values were already cached from an earlier call.
     pub reused_tokens: usize,
     pub output_tokens: usize,
+    /// From the call to the first token's logits (waiting for the decoding thread included).
     pub prompt_ms: f64,
     pub decode_ms: f64,
+    /// The most sequences that went through one pass with this one.
+    pub peak_batch: usize,
+}
+
+/// A generation over token ids, for benchmarks: greedy, `max_tokens` long unless `stop_at_end`
+/// and the model ends its turn.
+#[derive(Clone, Debug)]
+pub struct IdsRequest {
+    pub prompt: Vec<u32>,
+    pub max_tokens: usize,
+    pub stop_at_end: bool,
 }
 
 fn config_err(e: impl std::fmt::Display) -> LlmError {
@@ -76,7 +104,18 @@ impl LocalLlm {
         Self::load_with(path, LoadOptions::default())
     }
 
+    /// Loads a GGUF file and starts its decoding thread, keeping `DEFAULT_KEPT_POSITIONS`.
     pub fn load_with(path: &Path, opts: LoadOptions) -> Result<Self, LlmError> {
+        Self::load_keeping(path, opts, DEFAULT_KEPT_POSITIONS)
+    }
+
+    /// As [`LocalLlm::load_with`], keeping at most `kept_positions` positions of finished
+    /// calls for later prompts (0 keeps none: every call reads its whole prompt).
+    pub fn load_keeping(
+        path: &Path,
+        opts: LoadOptions,
+        kept_positions: usize,
+    ) -> Result<Self, LlmError> {
         let open_err = |e: &dyn std::fmt::Display| {
             LlmError::Config(format!(
                 "cannot read the model file {}: {e}",
@@ -90,24 +129,36 @@ impl LocalLlm {
         let tokenizer = GgufTokenizer::from_gguf(&content).map_err(config_err)?;
         let model = Model::load(&content, &mut reader, opts).map_err(|e| open_err(&e))?;
         let constrainer = Constrainer::new(&tokenizer).map_err(config_err)?;
+        let (model, tokenizer) = (Arc::new(model), Arc::new(tokenizer));
+        let kept = Arc::new(Mutex::new(KeptCaches::new(kept_positions)));
+        let (jobs, queue) = mpsc::channel();
+        let (m, t, k) = (model.clone(), tokenizer.clone(), kept.clone());
+        std::thread::Builder::new()
+            .name("local-model-decode".into())
+            .spawn(move || batch::run(m, t, k, queue))
+            .map_err(|e| config_err(format!("cannot start the decoding thread: {e}")))?;
         Ok(LocalLlm {
             engine: Arc::new(Engine {
                 path: path.to_path_buf(),
                 model,
                 tokenizer,
                 constrainer,
-                cache: Mutex::new(None),
+                jobs,
+                kept,
             }),
         })
     }
 
-    /// Forgets the cached keys and values (the next call reads its whole prompt).
+    /// Forgets the kept keys and values (the next call reads its whole prompt).
     pub fn clear_cache(&self) {
-        if let Ok(mut c) = self.engine.cache.lock()
-            && let Some(c) = c.as_mut()
-        {
-            c.truncate(0);
+        if let Ok(mut k) = self.engine.kept.lock() {
+            k.clear();
         }
+    }
+
+    /// Positions of keys and values kept from finished calls.
+    pub fn kept_positions(&self) -> usize {
+        self.engine.kept.lock().map_or(0, |k| k.positions())
     }
 
     pub fn tokenizer(&self) -> &GgufTokenizer {
@@ -122,7 +173,7 @@ impl LocalLlm {
     /// is left alone): for tests and for looking at what the model would say.
     pub fn logits(&self, tokens: &[u32]) -> Result<Vec<f32>, LlmError> {
         let model = &self.engine.model;
-        let mut cache = model.new_cache().map_err(config_err)?;
+        let mut cache = model.new_cache();
         model
             .read_prompt(tokens, &mut cache)
             .map(|(logits, _)| logits)
@@ -149,9 +200,41 @@ impl LocalLlm {
     ) -> Result<Generation, LlmError> {
         self.engine.generate(request, on_text, cancel)
     }
+
+    /// Runs a generation over token ids (greedy) to the end on the calling thread.
+    pub fn generate_ids(&self, request: &IdsRequest) -> Result<Generation, LlmError> {
+        let e = &self.engine;
+        e.check_window(request.prompt.len())?;
+        let max_tokens = request
+            .max_tokens
+            .min(e.model.max_context() - request.prompt.len());
+        let job = |events, cancel| Job {
+            prompt: request.prompt.clone(),
+            max_tokens,
+            stop_at_end: request.stop_at_end,
+            constraint: None,
+            sampler: Sampler::new(None, 0),
+            stops: Vec::new(),
+            cancel,
+            events,
+            submitted: Instant::now(),
+        };
+        e.run(job, &mut |_| {}, &AtomicBool::new(false))
+    }
 }
 
 impl Engine {
+    fn check_window(&self, prompt: usize) -> Result<(), LlmError> {
+        let window = self.model.max_context();
+        if prompt == 0 || prompt + 1 >= window {
+            return Err(LlmError::ContextTooLong {
+                backend: BACKEND.into(),
+                detail: format!("{prompt} prompt tokens, window {window}"),
+            });
+        }
+        Ok(())
+    }
+
     fn generate(
         &self,
         request: &Request,
@@ -160,88 +243,57 @@ impl Engine {
     ) -> Result<Generation, LlmError> {
         let prompt_text = chat_template::render(&request.messages);
         let prompt = self.tokenizer.encode(&prompt_text).map_err(config_err)?;
-        let window = self.model.max_context();
-        if prompt.len() + 1 >= window {
-            return Err(LlmError::ContextTooLong {
-                backend: BACKEND.into(),
-                detail: format!("{} prompt tokens, window {window}", prompt.len()),
-            });
-        }
-        let max_tokens =
-            (request.max_tokens.unwrap_or(DEFAULT_MAX_TOKENS) as usize).min(window - prompt.len());
-        let mut constraint = match &request.schema {
+        self.check_window(prompt.len())?;
+        let max_tokens = (request.max_tokens.unwrap_or(DEFAULT_MAX_TOKENS) as usize)
+            .min(self.model.max_context() - prompt.len());
+        let constraint = match &request.schema {
             Some(schema) => Some(self.constrainer.start(schema).map_err(config_err)?),
             None => None,
         };
         let seed = request.seed.unwrap_or_else(clock_seed);
-        let mut sampler = Sampler::new(request.temperature, seed);
+        let sampler = Sampler::new(request.temperature, seed);
+        let job = |events, cancel| Job {
+            prompt,
+            max_tokens,
+            stop_at_end: true,
+            constraint,
+            sampler,
+            stops: request.stop.clone(),
+            cancel,
+            events,
+            submitted: Instant::now(),
+        };
+        self.run(job, on_text, cancel)
+    }
 
-        let mut guard = self
-            .cache
-            .lock()
-            .map_err(|_| config_err("cache poisoned"))?;
-        if guard.is_none() {
-            *guard = Some(self.model.new_cache().map_err(config_err)?);
+    /// Queues a job for the decoding thread and relays its text until it is done; `cancel`
+    /// is passed on while waiting.
+    fn run(
+        &self,
+        job: impl FnOnce(mpsc::Sender<Event>, Arc<AtomicBool>) -> Job,
+        on_text: &mut dyn FnMut(&str),
+        cancel: &AtomicBool,
+    ) -> Result<Generation, LlmError> {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(LlmError::Cancelled);
         }
-        let cache = guard.as_mut().ok_or_else(|| config_err("no KV cache"))?;
-        let started = Instant::now();
-        let (mut logits, reused) = self.model.read_prompt(&prompt, cache).map_err(config_err)?;
-        let prompt_ms = started.elapsed().as_secs_f64() * 1e3;
-        let decode_started = Instant::now();
-
-        let mut out = TextOut::new(&request.stop);
-        let mut produced = 0usize;
-        let mut finish = "length";
-        let ends_turn = |t: u32| t == self.tokenizer.eos || Some(t) == self.tokenizer.end_of_turn;
-        while produced < max_tokens {
+        let stopped = || config_err("the decoding thread has stopped");
+        let (events, answers) = mpsc::channel();
+        let flag = Arc::new(AtomicBool::new(false));
+        self.jobs
+            .send(job(events, flag.clone()))
+            .map_err(|_| stopped())?;
+        loop {
+            match answers.recv_timeout(CANCEL_POLL) {
+                Ok(Event::Text(t)) => on_text(&t),
+                Ok(Event::Done(result)) => return result,
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return Err(stopped()),
+            }
             if cancel.load(Ordering::Relaxed) {
-                return Err(LlmError::Cancelled);
-            }
-            let allowed = match constraint.as_mut() {
-                None => None,
-                Some(c) => match c.allowed_next().map_err(config_err)? {
-                    Next::Done => {
-                        finish = "stop";
-                        break;
-                    }
-                    Next::Tokens(mask) => Some(mask),
-                },
-            };
-            let Some(token) = sampler.sample(&logits, allowed.as_ref()) else {
-                finish = "stop";
-                break;
-            };
-            produced += 1;
-            let complete = match constraint.as_mut() {
-                Some(c) => c.accept(token).map_err(config_err)?,
-                None => false,
-            };
-            if ends_turn(token) {
-                finish = "stop";
-                break;
-            }
-            if out.push(self.tokenizer.token_bytes(token), on_text) || complete {
-                finish = "stop";
-                break;
-            }
-            if produced < max_tokens {
-                logits = self
-                    .model
-                    .forward(&[token], cache)
-                    .inspect_err(|_| cache.truncate(0))
-                    .map_err(config_err)?;
+                flag.store(true, Ordering::Relaxed);
             }
         }
-        let text = out.finish(on_text);
-        Ok(Generation {
-            text,
-            finish_reason: finish,
-            prompt_tokens: prompt.len(),
-            reused_tokens: reused,
-            output_tokens: produced,
-            prompt_ms,
-            decode_ms: decode_started.elapsed().as_secs_f64() * 1e3,
-        })
     }
 }
 
@@ -254,15 +306,15 @@ fn clock_seed() -> u64 {
 
 /// The answer's text as bytes arrive: emits whole UTF-8 characters, holds back anything that
 /// could be the start of a stop string, and cuts the text at the first stop string.
-struct TextOut<'a> {
+struct TextOut {
     bytes: Vec<u8>,
     emitted: usize,
-    stops: &'a [String],
+    stops: Vec<String>,
     hold: usize,
 }
 
-impl<'a> TextOut<'a> {
-    fn new(stops: &'a [String]) -> Self {
+impl TextOut {
+    fn new(stops: Vec<String>) -> Self {
         let hold = stops.iter().map(|s| s.len()).max().unwrap_or(1).max(1) - 1;
         TextOut {
             bytes: Vec::new(),
@@ -401,7 +453,7 @@ mod tests {
 
     fn run(stops: &[&str], pieces: &[&[u8]]) -> (String, Vec<String>, bool) {
         let stops: Vec<String> = stops.iter().map(|s| s.to_string()).collect();
-        let mut out = TextOut::new(&stops);
+        let mut out = TextOut::new(stops);
         let mut seen = Vec::new();
         let mut stopped = false;
         for p in pieces {

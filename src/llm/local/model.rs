@@ -5,8 +5,9 @@
 //! Every output value is one block dot product over one token's activations, so a token's
 //! logits do not depend on how many tokens were read with it, nor on the number of threads.
 
+use super::quant::f16;
 use super::quant::{Kind, QActs, QMatrix, QuantError};
-use super::simd::{attend, dot_row, dot_rows};
+use super::simd::{attend_span, dot_row, dot_rows};
 use candle_core::quantized::gguf_file::Content;
 use candle_core::quantized::{GgmlDType, QTensor};
 use candle_core::{Device, Tensor};
@@ -152,26 +153,51 @@ struct Layer {
     down: QMatrix,
 }
 
-/// Prompts are read in chunks of this many tokens, and only whole chunks at the start of the
-/// cache are reused by the next call; it bounds the scratch memory of one pass.
+/// Prompts are read in chunks of at most this many tokens; it bounds the scratch memory of
+/// one pass.
 pub const PROMPT_CHUNK: usize = 64;
 
-/// Keys and values of every position seen so far, per layer: `[position][kv_head][head_dim]`.
+/// Attention reads the cache in spans of this many positions (fixed positions `0..SPAN`,
+/// `SPAN..2 SPAN`, …), each span one task of the pool; the spans' partial softmax sums are
+/// combined in order, so the split depends on positions only, never on the thread count.
+pub const SPAN: usize = 256;
+
+/// Keys and values of one sequence, as f16: per layer and key head one contiguous run
+/// `[position][head_dim]`, so attention streams each head's keys.
+#[derive(Clone)]
 pub struct KvCache {
-    k: Vec<Vec<f32>>,
-    v: Vec<Vec<f32>>,
-    /// Floats per position in one layer.
-    width: usize,
+    /// Indexed `layer * n_kv_head + head`.
+    k: Vec<Vec<f16>>,
+    v: Vec<Vec<f16>>,
+    head_dim: usize,
     /// The tokens whose keys and values are stored, in order.
     tokens: Vec<u32>,
-    /// How many leading positions were read as whole prompt chunks (only those are reused).
-    from_prompts: usize,
 }
 
 impl KvCache {
-    /// How many leading tokens of `prompt` are already in the cache.
+    /// An empty cache for `heads` (layers × key heads) runs of `head_dim` values.
+    pub fn new(heads: usize, head_dim: usize) -> Self {
+        KvCache {
+            k: vec![Vec::new(); heads],
+            v: vec![Vec::new(); heads],
+            head_dim,
+            tokens: Vec::new(),
+        }
+    }
+
+    /// Appends tokens with zero keys and values (for tests of what holds caches).
+    #[cfg(test)]
+    pub(crate) fn push_for_tests(&mut self, tokens: &[u32]) {
+        self.tokens.extend_from_slice(tokens);
+        for kv in self.k.iter_mut().chain(self.v.iter_mut()) {
+            kv.resize(self.tokens.len() * self.head_dim, f16::ZERO);
+        }
+    }
+
+    /// How many leading tokens of `prompt` are already in the cache (any position: a token's
+    /// keys and values do not depend on how the tokens before it were read).
     pub fn shared_prefix(&self, prompt: &[u32]) -> usize {
-        self.tokens[..self.from_prompts]
+        self.tokens
             .iter()
             .zip(prompt)
             .take_while(|(a, b)| a == b)
@@ -182,10 +208,14 @@ impl KvCache {
     pub fn truncate(&mut self, len: usize) {
         let len = len.min(self.tokens.len());
         self.tokens.truncate(len);
-        self.from_prompts = self.from_prompts.min(len);
         for kv in self.k.iter_mut().chain(self.v.iter_mut()) {
-            kv.truncate(len * self.width);
+            kv.truncate(len * self.head_dim);
         }
+    }
+
+    /// The tokens held.
+    pub fn tokens(&self) -> &[u32] {
+        &self.tokens
     }
 
     pub fn len(&self) -> usize {
@@ -195,6 +225,19 @@ impl KvCache {
     pub fn is_empty(&self) -> bool {
         self.tokens.is_empty()
     }
+
+    /// Bytes of keys and values one position takes.
+    pub fn bytes_per_position(&self) -> usize {
+        2 * self.k.len() * self.head_dim * std::mem::size_of::<f16>()
+    }
+}
+
+/// Tokens to feed after a cache's content in one pass; `logits` asks for the next-token logits
+/// after the last of them (a prompt chunk that is not the last needs none).
+pub struct Segment<'a> {
+    pub cache: &'a mut KvCache,
+    pub tokens: &'a [u32],
+    pub logits: bool,
 }
 
 /// The loaded network.
@@ -325,36 +368,35 @@ impl Model {
     }
 
     /// An empty cache.
-    pub fn new_cache(&self) -> Result<KvCache> {
+    pub fn new_cache(&self) -> KvCache {
         let c = &self.config;
-        Ok(KvCache {
-            k: vec![Vec::new(); c.n_layer],
-            v: vec![Vec::new(); c.n_layer],
-            width: c.n_kv_head * c.head_dim,
-            tokens: Vec::new(),
-            from_prompts: 0,
-        })
+        KvCache::new(c.n_layer * c.n_kv_head, c.head_dim)
     }
 
-    /// Reads a whole prompt, reusing the cached whole chunks it starts with; returns the logits
+    /// Reads a whole prompt, reusing the cached positions it starts with; returns the logits
     /// for the next token and how many prompt tokens came from the cache.
     pub fn read_prompt(&self, prompt: &[u32], cache: &mut KvCache) -> Result<(Vec<f32>, usize)> {
         if prompt.is_empty() {
             return Err(ModelError::NoTokens);
         }
         // At least one token is read, for fresh logits.
-        let shared = cache.shared_prefix(prompt).min(prompt.len() - 1);
-        let reused = shared / PROMPT_CHUNK * PROMPT_CHUNK;
+        let reused = cache.shared_prefix(prompt).min(prompt.len() - 1);
         cache.truncate(reused);
         let mut logits = Vec::new();
-        for chunk in prompt[reused..].chunks(PROMPT_CHUNK) {
-            let whole = chunk.len() == PROMPT_CHUNK;
-            let at_boundary = cache.from_prompts == cache.len();
-            logits = self
-                .forward(chunk, cache)
-                .inspect_err(|_| cache.truncate(0))?;
-            if whole && at_boundary {
-                cache.from_prompts = cache.len();
+        let chunks = prompt[reused..].chunks(PROMPT_CHUNK);
+        let last = chunks.len() - 1;
+        for (i, chunk) in chunks.enumerate() {
+            let mut seg = [Segment {
+                cache: &mut *cache,
+                tokens: chunk,
+                logits: i == last,
+            }];
+            match self.forward_batch(&mut seg) {
+                Ok(mut out) => logits = out.pop().unwrap_or_default(),
+                Err(e) => {
+                    cache.truncate(0);
+                    return Err(e);
+                }
             }
         }
         Ok((logits, reused))
@@ -362,33 +404,62 @@ impl Model {
 
     /// Feeds `tokens` after the cache's content; returns the logits for the next token.
     pub fn forward(&self, tokens: &[u32], cache: &mut KvCache) -> Result<Vec<f32>> {
-        let pos = cache.len();
-        let t = tokens.len();
-        if t == 0 {
+        let mut seg = [Segment {
+            cache,
+            tokens,
+            logits: true,
+        }];
+        Ok(self.forward_batch(&mut seg)?.pop().unwrap_or_default())
+    }
+
+    /// Feeds each segment's tokens after its own cache, all in one pass over the weights;
+    /// returns, per segment in order, the next-token logits (empty where none were asked for).
+    /// Every value is computed as if the segment were alone.
+    pub fn forward_batch(&self, segs: &mut [Segment<'_>]) -> Result<Vec<Vec<f32>>> {
+        for s in segs.iter() {
+            let (pos, t) = (s.cache.len(), s.tokens.len());
+            if t == 0 {
+                return Err(ModelError::NoTokens);
+            }
+            if pos + t > self.max_context {
+                return Err(ModelError::Context {
+                    need: pos + t,
+                    max: self.max_context,
+                });
+            }
+            if let Some(&bad) = s.tokens.iter().find(|&&id| id as usize >= self.embed.rows) {
+                return Err(ModelError::Token(bad));
+            }
+        }
+        if segs.is_empty() {
             return Err(ModelError::NoTokens);
         }
-        if pos + t > self.max_context {
-            return Err(ModelError::Context {
-                need: pos + t,
-                max: self.max_context,
-            });
+        let logits = self.pool.install(|| self.pass(segs));
+        for s in segs.iter_mut() {
+            s.cache.tokens.extend_from_slice(s.tokens);
         }
-        if let Some(&bad) = tokens.iter().find(|&&id| id as usize >= self.embed.rows) {
-            return Err(ModelError::Token(bad));
-        }
-        let logits = self.pool.install(|| self.pass(tokens, pos, cache));
-        cache.tokens.extend_from_slice(tokens);
         Ok(logits)
     }
 
-    /// One pass over `tokens` at positions `pos..`; appends their keys and values to `cache`.
-    fn pass(&self, tokens: &[u32], pos: usize, cache: &mut KvCache) -> Vec<f32> {
+    /// One pass over every segment's tokens; appends their keys and values to the caches.
+    fn pass(&self, segs: &mut [Segment<'_>]) -> Vec<Vec<f32>> {
         let c = &self.config;
-        let (t, e, hd) = (tokens.len(), c.n_embd, c.head_dim);
+        let (e, hd) = (c.n_embd, c.head_dim);
         let (nh, nkv) = (c.n_head, c.n_kv_head);
         let (qw, kvw) = (nh * hd, nkv * hd);
+        // Per row: its segment and position.
+        let rows: Vec<(usize, usize)> = segs
+            .iter()
+            .enumerate()
+            .flat_map(|(si, s)| {
+                let pos = s.cache.len();
+                (0..s.tokens.len()).map(move |j| (si, pos + j))
+            })
+            .collect();
+        let t = rows.len();
         let mut x = vec![0f32; t * e];
-        for (row, &id) in x.chunks_exact_mut(e).zip(tokens) {
+        let ids = segs.iter().flat_map(|s| s.tokens.iter());
+        for (row, &id) in x.chunks_exact_mut(e).zip(ids) {
             self.embed.dequantize_row(id as usize, row);
         }
         let mut h = vec![0f32; t * e];
@@ -401,17 +472,22 @@ impl Model {
             rms_norm(&x, &layer.attn_norm, c.rms_eps, &mut h);
             acts.quantize(&h, t, e);
             matmul(&layer.qkv, &acts, &mut qkv);
-            let (keys, values) = (&mut cache.k[li], &mut cache.v[li]);
-            for (j, row) in qkv.chunks_exact_mut(qw + 2 * kvw).enumerate() {
-                let (cos, sin) = self.rope_at(pos + j);
+            for (row, &(si, p)) in qkv.chunks_exact_mut(qw + 2 * kvw).zip(&rows) {
+                let (cos, sin) = self.rope_at(p);
                 let (q, kv) = row.split_at_mut(qw);
                 q.chunks_exact_mut(hd).for_each(|v| rope(v, cos, sin));
                 let (k, v) = kv.split_at_mut(kvw);
                 k.chunks_exact_mut(hd).for_each(|v| rope(v, cos, sin));
-                keys.extend_from_slice(k);
-                values.extend_from_slice(v);
+                let cache = &mut *segs[si].cache;
+                for g in 0..nkv {
+                    let at = li * nkv + g;
+                    let (kg, vg) = (&k[g * hd..(g + 1) * hd], &v[g * hd..(g + 1) * hd]);
+                    cache.k[at].extend(kg.iter().map(|&f| f16::from_f32(f)));
+                    cache.v[at].extend(vg.iter().map(|&f| f16::from_f32(f)));
+                }
             }
-            attention(&qkv, keys, values, pos, c, &mut y);
+            let caches: Vec<&KvCache> = segs.iter().map(|s| &*s.cache).collect();
+            attention(&qkv, &caches, &rows, li, c, &mut y);
             acts.quantize(&y, t, qw);
             matmul(&layer.out, &acts, &mut proj);
             add(&mut x, &proj);
@@ -431,16 +507,31 @@ impl Model {
             matmul(&layer.down, &acts, &mut proj);
             add(&mut x, &proj);
         }
-        let last = &x[(t - 1) * e..];
-        rms_norm(last, &self.norm, c.rms_eps, &mut h[..e]);
-        acts.quantize(&h[..e], 1, e);
+        // The last row of each segment that asks for logits, all through the head at once.
+        let mut wanted = Vec::new();
+        let mut end = 0;
+        for (si, s) in segs.iter().enumerate() {
+            end += s.tokens.len();
+            if s.logits {
+                wanted.push((si, end - 1));
+            }
+        }
+        let mut out = vec![Vec::new(); segs.len()];
+        if wanted.is_empty() {
+            return out;
+        }
+        let mut last = vec![0f32; wanted.len() * e];
+        for (o, &(_, r)) in last.chunks_exact_mut(e).zip(&wanted) {
+            rms_norm(&x[r * e..(r + 1) * e], &self.norm, c.rms_eps, o);
+        }
+        acts.quantize(&last, wanted.len(), e);
         let mut logits = Vec::new();
-        matmul(
-            self.output.as_ref().unwrap_or(&self.embed),
-            &acts,
-            &mut logits,
-        );
-        logits
+        let head = self.output.as_ref().unwrap_or(&self.embed);
+        matmul(head, &acts, &mut logits);
+        for (row, &(si, _)) in logits.chunks_exact(head.rows).zip(&wanted) {
+            out[si] = row.to_vec();
+        }
+        out
     }
 
     fn rope_at(&self, p: usize) -> (&[f32], &[f32]) {
@@ -491,31 +582,74 @@ fn matmul(w: &QMatrix, a: &QActs, out: &mut Vec<f32>) {
     }
 }
 
-/// Causal grouped-query attention of the `t` query rows of `qkv` (positions `pos..pos + t`)
-/// over the cached keys and values of positions `0..=` each query's own.
-fn attention(qkv: &[f32], keys: &[f32], values: &[f32], pos: usize, c: &Config, y: &mut [f32]) {
-    let (nh, hd) = (c.n_head, c.head_dim);
-    let kvw = c.n_kv_head * hd;
-    let row = nh * hd + 2 * kvw;
-    let rep = nh / c.n_kv_head;
+/// Causal grouped-query attention of every row's queries (in `qkv`, row `r` at position
+/// `rows[r].1` of segment `rows[r].0`) over its own cache's keys and values of positions
+/// `0..=` its own, in layer `li`. One task per (row, key head, span of positions); the spans'
+/// partial sums are combined in order of position.
+fn attention(
+    qkv: &[f32],
+    caches: &[&KvCache],
+    rows: &[(usize, usize)],
+    li: usize,
+    c: &Config,
+    y: &mut [f32],
+) {
+    let (nh, nkv, hd) = (c.n_head, c.n_kv_head, c.head_dim);
+    let row_width = nh * hd + 2 * nkv * hd;
+    let rep = nh / nkv;
     let scale = 1.0 / (hd as f32).sqrt();
-    // One task per (query, key head): the key head's group of query heads is adjacent in `y`.
-    y.par_chunks_mut(rep * hd).enumerate().for_each_init(
-        Vec::new,
-        |scores: &mut Vec<f32>, (i, out)| {
-            let (j, group) = (i / c.n_kv_head, i % c.n_kv_head);
-            let qs = &qkv[j * row + group * rep * hd..][..rep * hd];
-            let n = pos + j + 1;
-            attend(
-                (qs, hd),
-                (keys, values),
-                (kvw, group * hd, n),
-                scale,
-                scores,
-                out,
-            );
-        },
-    );
+    // (row, key head, first position, positions)
+    let mut tasks = Vec::new();
+    for (r, &(_, p)) in rows.iter().enumerate() {
+        for g in 0..nkv {
+            for from in (0..=p).step_by(SPAN) {
+                tasks.push((r, g, from, SPAN.min(p + 1 - from)));
+            }
+        }
+    }
+    let part = rep * (hd + 2);
+    let mut parts = vec![0f32; tasks.len() * part];
+    parts
+        .par_chunks_mut(part)
+        .zip(tasks.par_iter())
+        .for_each_init(
+            Vec::new,
+            |scores: &mut Vec<f32>, (out, &(r, g, from, n))| {
+                let cache = caches[rows[r].0];
+                let qs = &qkv[r * row_width + g * rep * hd..][..rep * hd];
+                let at = li * nkv + g;
+                let keys = &cache.k[at][from * hd..(from + n) * hd];
+                let values = &cache.v[at][from * hd..(from + n) * hd];
+                attend_span((qs, hd), (keys, values), scale, scores, out);
+            },
+        );
+    // Combine each (row, key head)'s spans: rescale to the largest maximum, sum, normalise.
+    let mut i = 0;
+    while i < tasks.len() {
+        let (r, g, _, _) = tasks[i];
+        let mut j = i;
+        while j < tasks.len() && tasks[j].0 == r && tasks[j].1 == g {
+            j += 1;
+        }
+        let out = &mut y[r * nh * hd + g * rep * hd..][..rep * hd];
+        for (h, o) in out.chunks_exact_mut(hd).enumerate() {
+            let span = |k: usize| &parts[k * part + h * (hd + 2)..][..hd + 2];
+            let max = (i..j).map(|k| span(k)[0]).fold(f32::NEG_INFINITY, f32::max);
+            o.fill(0.0);
+            let mut total = 0.0;
+            for k in i..j {
+                let s = span(k);
+                let w = (s[0] - max).exp();
+                total += w * s[1];
+                for (o, &v) in o.iter_mut().zip(&s[2..]) {
+                    *o += w * v;
+                }
+            }
+            let inv = 1.0 / total;
+            o.iter_mut().for_each(|v| *v *= inv);
+        }
+        i = j;
+    }
 }
 
 fn add(x: &mut [f32], y: &[f32]) {

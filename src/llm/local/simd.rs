@@ -1,7 +1,7 @@
 //! AVX2 forms of the block dot products of `quant.rs` (x86-64, chosen at run time when the CPU
 //! has AVX2 and FMA), and the dispatch that picks them or the portable ones.
 
-use super::quant::{self, Kind, QActs, QMatrix};
+use super::quant::{self, Kind, QActs, QMatrix, f16};
 
 /// Whether the AVX2 kernels run on this CPU: AVX2, FMA and F16C (checked once).
 pub fn has_avx2() -> bool {
@@ -63,55 +63,62 @@ pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32], scratch: &mut
     }
 }
 
-/// Attention of one query position for a group of query heads that share one key head:
-/// `qs` holds the group's queries (`hd` values each, one after another). For each, the scores
-/// against the keys of the first `n` positions (`keys[p * stride + off..][..hd]`), softmax, and
-/// the weighted sum of the values at the same places into its `hd` values of `out`. Each key
-/// and value is read once for the whole group. `scores` is scratch.
-pub fn attend(
+/// Attention of one query position over one span of positions, for a group of query heads
+/// that share one key head: `qs` holds the group's queries (`hd` values each, one after
+/// another), `keys` and `values` the span's `n` positions (`hd` values each, contiguous).
+/// For each head, `out[h * (hd + 2)..]` receives the span's largest score, the sum of
+/// `exp(score - largest)` and the values weighted by those terms (`hd`): a partial softmax
+/// that spans combine. Scores are scaled by `scale`; `scores` is scratch.
+pub fn attend_span(
     (qs, hd): (&[f32], usize),
-    kv: (&[f32], &[f32]),
-    (stride, off, n): (usize, usize, usize),
+    kv: (&[f16], &[f16]),
     scale: f32,
     scores: &mut Vec<f32>,
     out: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above).
-        return unsafe { avx2::attend((qs, hd), kv, (stride, off, n), scale, scores, out) };
+    if has_avx2() && hd.is_multiple_of(8) {
+        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above); `hd` is a multiple
+        // of 8, as the kernel requires.
+        return unsafe { avx2::attend_span((qs, hd), kv, scale, scores, out) };
     }
-    let heads = qs.len() / hd;
     let (keys, values) = kv;
+    let n = keys.len() / hd;
     scores.clear();
-    scores.resize(heads * n, 0.0);
-    for p in 0..n {
-        let k = &keys[p * stride + off..][..hd];
-        for (h, q) in qs.chunks_exact(hd).enumerate() {
-            scores[h * n + p] = q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * scale;
+    for q in qs.chunks_exact(hd) {
+        for k in keys.chunks_exact(hd) {
+            let dot: f32 = q.iter().zip(k).map(|(a, b)| a * b.to_f32()).sum();
+            scores.push(dot * scale);
         }
     }
-    scores.chunks_exact_mut(n).for_each(softmax);
-    out.fill(0.0);
-    for p in 0..n {
-        let v = &values[p * stride + off..][..hd];
-        for (h, o) in out.chunks_exact_mut(hd).enumerate().take(heads) {
-            let w = scores[h * n + p];
-            for (o, &x) in o.iter_mut().zip(v) {
-                *o += w * x;
+    for (s, o) in scores.chunks_exact_mut(n).zip(out.chunks_exact_mut(hd + 2)) {
+        let (max, sum) = exp_terms(s);
+        o[0] = max;
+        o[1] = sum;
+        let acc = &mut o[2..];
+        acc.fill(0.0);
+        for (&w, v) in s.iter().zip(values.chunks_exact(hd)) {
+            for (a, x) in acc.iter_mut().zip(v) {
+                *a += w * x.to_f32();
             }
         }
     }
 }
 
-/// In place, with the maximum subtracted first.
-pub fn softmax(x: &mut [f32]) {
-    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+/// Replaces each score by `exp(score - max)`; returns the maximum and the sum of the terms.
+fn exp_terms(s: &mut [f32]) -> (f32, f32) {
+    let max = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let mut sum = 0.0;
-    for v in x.iter_mut() {
+    for v in s.iter_mut() {
         *v = (*v - max).exp();
         sum += *v;
     }
+    (max, sum)
+}
+
+/// In place, with the maximum subtracted first.
+pub fn softmax(x: &mut [f32]) {
+    let (_, sum) = exp_terms(x);
     let inv = 1.0 / sum;
     x.iter_mut().for_each(|v| *v *= inv);
 }
@@ -284,57 +291,129 @@ mod avx2 {
         hsum(acc) + rest
     }
 
-    /// [`super::attend`] with the products eight lanes at a time.
+    /// Eight f16 values from `x[at..at + 8]` as f32 lanes (panics when out of range).
     #[target_feature(enable = "avx2,fma,f16c")]
-    pub fn attend(
+    fn eight(x: &[f16], at: usize) -> __m256 {
+        halves(x, at)
+    }
+
+    /// [`super::attend_span`] with the products eight lanes at a time, four positions at once
+    /// (`hd` a multiple of 8).
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub fn attend_span(
         (qs, hd): (&[f32], usize),
-        (keys, values): (&[f32], &[f32]),
-        (stride, off, n): (usize, usize, usize),
+        (keys, values): (&[f16], &[f16]),
         scale: f32,
         scores: &mut Vec<f32>,
         out: &mut [f32],
     ) {
+        let n = keys.len() / hd;
         let heads = qs.len() / hd;
-        let lanes = hd / 8 * 8;
         scores.clear();
         scores.resize(heads * n, 0.0);
-        for p in 0..n {
-            let k = &keys[p * stride + off..][..hd];
-            for (h, q) in qs.chunks_exact(hd).enumerate() {
-                let mut acc = _mm256_setzero_ps();
-                for i in (0..lanes).step_by(8) {
-                    // SAFETY: `i + 8 <= lanes <= hd`, the length of `q` and `k`.
-                    let (x, y) = unsafe {
-                        (
-                            _mm256_loadu_ps(q.as_ptr().add(i)),
-                            _mm256_loadu_ps(k.as_ptr().add(i)),
-                        )
-                    };
-                    acc = _mm256_fmadd_ps(x, y, acc);
-                }
-                let tail: f32 = q[lanes..].iter().zip(&k[lanes..]).map(|(a, b)| a * b).sum();
-                scores[h * n + p] = (hsum(acc) + tail) * scale;
-            }
-        }
-        scores.chunks_exact_mut(n).for_each(super::softmax);
-        out.fill(0.0);
-        for p in 0..n {
-            let v = &values[p * stride + off..][..hd];
-            for (h, o) in out.chunks_exact_mut(hd).enumerate().take(heads) {
-                let w = scores[h * n + p];
-                let wv = _mm256_set1_ps(w);
-                for i in (0..lanes).step_by(8) {
-                    // SAFETY: `i + 8 <= lanes <= hd`, the length of `v` and `o`.
-                    unsafe {
-                        let x = _mm256_loadu_ps(v.as_ptr().add(i));
-                        let y = _mm256_loadu_ps(o.as_ptr().add(i));
-                        _mm256_storeu_ps(o.as_mut_ptr().add(i), _mm256_fmadd_ps(wv, x, y));
+        // SAFETY (loads of `q`): `i + 8 <= hd`, the length of `q`.
+        let lq = |q: &[f32], i: usize| unsafe { _mm256_loadu_ps(q.as_ptr().add(i)) };
+        for (q, s) in qs.chunks_exact(hd).zip(scores.chunks_exact_mut(n)) {
+            let quads = n / 4;
+            for b in 0..quads {
+                let p = b * 4;
+                let mut acc = [_mm256_setzero_ps(); 4];
+                for i in (0..hd).step_by(8) {
+                    let qv = lq(q, i);
+                    for (k, a) in acc.iter_mut().enumerate() {
+                        *a = _mm256_fmadd_ps(qv, eight(keys, (p + k) * hd + i), *a);
                     }
                 }
-                for (o, &x) in o[lanes..].iter_mut().zip(&v[lanes..]) {
-                    *o += w * x;
+                for (k, a) in acc.iter().enumerate() {
+                    s[p + k] = hsum(*a) * scale;
                 }
             }
+            for (p, sp) in s.iter_mut().enumerate().skip(quads * 4) {
+                let mut a = _mm256_setzero_ps();
+                for i in (0..hd).step_by(8) {
+                    a = _mm256_fmadd_ps(lq(q, i), eight(keys, p * hd + i), a);
+                }
+                *sp = hsum(a) * scale;
+            }
+        }
+        for (s, o) in scores.chunks_exact_mut(n).zip(out.chunks_exact_mut(hd + 2)) {
+            let (max, sum) = exp_terms(s);
+            o[0] = max;
+            o[1] = sum;
+            let acc = &mut o[2..];
+            let mut i = 0;
+            while i + 64 <= hd {
+                weighted::<8>(s, values, hd, i, &mut acc[i..i + 64]);
+                i += 64;
+            }
+            while i < hd {
+                weighted::<1>(s, values, hd, i, &mut acc[i..i + 8]);
+                i += 8;
+            }
+        }
+    }
+
+    /// [`super::exp_terms`] eight lanes at a time.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn exp_terms(s: &mut [f32]) -> (f32, f32) {
+        let max = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let m = _mm256_set1_ps(max);
+        let mut sum = _mm256_setzero_ps();
+        let mut chunks = s.chunks_exact_mut(8);
+        for c in &mut chunks {
+            // SAFETY: `c` holds eight floats, what the load and the store touch.
+            unsafe {
+                let e = exp(_mm256_sub_ps(_mm256_loadu_ps(c.as_ptr()), m));
+                _mm256_storeu_ps(c.as_mut_ptr(), e);
+                sum = _mm256_add_ps(sum, e);
+            }
+        }
+        let mut rest = 0.0;
+        for v in chunks.into_remainder() {
+            *v = (*v - max).exp();
+            rest += *v;
+        }
+        (max, hsum(sum) + rest)
+    }
+
+    /// `e^x` for `x <= 0` (below -87 it is 0): `2^n · p(r)` with `x = n ln 2 + r`,
+    /// `|r| <= ln 2 / 2` and `p` a degree-6 polynomial (relative error about 2e-7).
+    #[target_feature(enable = "avx2,fma,f16c")]
+    fn exp(x: __m256) -> __m256 {
+        let x = _mm256_max_ps(x, _mm256_set1_ps(-87.0));
+        let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
+            _mm256_mul_ps(x, _mm256_set1_ps(std::f32::consts::LOG2_E)),
+        );
+        // ln 2 in two parts, so that n · ln 2 is subtracted exactly.
+        let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_359_4), x);
+        let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.121_944_4e-4), r);
+        let mut p = _mm256_set1_ps(1.0 / 720.0);
+        for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+            p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
+        }
+        let bits = _mm256_slli_epi32::<23>(_mm256_add_epi32(
+            _mm256_cvtps_epi32(n),
+            _mm256_set1_epi32(127),
+        ));
+        _mm256_mul_ps(p, _mm256_castsi256_ps(bits))
+    }
+
+    /// `acc[..8 M] = Σ_p s[p] · values[p * hd + i..][..8 M]`, the `M` vectors kept in
+    /// registers over all positions.
+    #[target_feature(enable = "avx2,fma,f16c")]
+    #[inline]
+    fn weighted<const M: usize>(s: &[f32], values: &[f16], hd: usize, i: usize, acc: &mut [f32]) {
+        let mut a = [_mm256_setzero_ps(); M];
+        for (p, &w) in s.iter().enumerate() {
+            let wv = _mm256_set1_ps(w);
+            for (j, a) in a.iter_mut().enumerate() {
+                *a = _mm256_fmadd_ps(wv, eight(values, p * hd + i + 8 * j), *a);
+            }
+        }
+        for (j, a) in a.iter().enumerate() {
+            let dst = &mut acc[8 * j..8 * j + 8];
+            // SAFETY: `dst` holds eight floats, what the store writes.
+            unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), *a) };
         }
     }
 
@@ -368,42 +447,40 @@ mod tests {
     }
 
     #[test]
-    fn attention_agrees_with_plain_loops() {
-        // Three positions of two interleaved key heads of 12 values (8 lanes and a tail of
-        // 4), and a group of two query heads.
-        let (hd, stride, n) = (12, 24, 3);
-        let keys = values(n * stride, 21);
-        let vals = values(n * stride, 23);
-        let qs = values(2 * hd, 25);
-        for off in [0, hd] {
+    fn attention_span_agrees_with_plain_loops() {
+        // A group of three query heads over seven positions (one quad and a tail of three),
+        // for head sizes of 64 (registers) and 72 (a remainder of eight lanes).
+        for hd in [64, 72] {
+            let n = 7;
+            let to16 = |v: Vec<f32>| v.into_iter().map(f16::from_f32).collect::<Vec<_>>();
+            let keys = to16(values(n * hd, 21));
+            let vals = to16(values(n * hd, 23));
+            let qs = values(3 * hd, 25);
             let mut scores = Vec::new();
-            let mut got = vec![0f32; 2 * hd];
-            attend(
-                (&qs, hd),
-                (&keys, &vals),
-                (stride, off, n),
-                0.3,
-                &mut scores,
-                &mut got,
-            );
+            let mut got = vec![0f32; 3 * (hd + 2)];
+            attend_span((&qs, hd), (&keys, &vals), 0.3, &mut scores, &mut got);
             for (h, q) in qs.chunks(hd).enumerate() {
-                let mut w: Vec<f32> = (0..n)
-                    .map(|p| {
-                        let k = &keys[p * stride + off..][..hd];
-                        q.iter().zip(k).map(|(a, b)| a * b).sum::<f32>() * 0.3
-                    })
+                let s: Vec<f32> = keys
+                    .chunks(hd)
+                    .map(|k| q.iter().zip(k).map(|(a, b)| a * b.to_f32()).sum::<f32>() * 0.3)
                     .collect();
-                softmax(&mut w);
+                let max = s.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let w: Vec<f32> = s.iter().map(|v| (v - max).exp()).collect();
+                let o = &got[h * (hd + 2)..][..hd + 2];
+                assert!(
+                    (o[0] - max).abs() < 1e-4,
+                    "hd {hd} head {h}: {} vs {max}",
+                    o[0]
+                );
+                assert!((o[1] - w.iter().sum::<f32>()).abs() < 1e-4);
                 for i in 0..hd {
-                    let want: f32 = (0..n).map(|p| w[p] * vals[p * stride + off + i]).sum();
-                    let g = got[h * hd + i];
+                    let want: f32 = (0..n).map(|p| w[p] * vals[p * hd + i].to_f32()).sum();
                     assert!(
-                        (g - want).abs() < 1e-5,
-                        "off {off}, head {h}, value {i}: {g} vs {want}"
+                        (o[2 + i] - want).abs() < 1e-4,
+                        "hd {hd}, head {h}, value {i}: {} vs {want}",
+                        o[2 + i]
                     );
                 }
-                let total: f32 = scores[h * n..(h + 1) * n].iter().sum();
-                assert!((total - 1.0).abs() < 1e-5);
             }
         }
     }
