@@ -259,9 +259,10 @@ fn finish(s: Seq, result: Result<&'static str, LlmError>, kept: &Mutex<KeptCache
             peak_batch,
         }
     });
-    // A caller that is gone has nothing left to receive.
-    let _ = events.send(Event::Done(result));
+    // Kept before the answer goes out: a caller's next call finds it.
     if let Ok(mut k) = kept.lock() {
         k.put(cache);
     }
+    // A caller that is gone has nothing left to receive.
+    let _ = events.send(Event::Done(result));
 }
