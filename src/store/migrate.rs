@@ -116,18 +116,19 @@ pub fn open(path: &Path) -> Result<Connection, StoreError> {
     let conn = Connection::open(path).map_err(err)?;
     conn.busy_timeout(std::time::Duration::from_secs(10))
         .map_err(err)?;
-    // The version is read before anything is written, so that a file this program must not
-    // change (a newer schema, or not a store at all) is refused as it was found.
+    // The version is read before anything is written, and the migrations run before the
+    // switch to WAL, so that a file this program must not change (a newer schema, not a store
+    // at all, a schema the migrations do not fit) is refused as it was found.
     too_new(&conn, path)?;
-    // WAL: readers (report, sqlite3, pandas) never block the writer. FULL: a commit survives
-    // a power cut as well as a killed process.
-    conn.pragma_update(None, "journal_mode", "WAL")
-        .map_err(err)?;
     conn.pragma_update(None, "synchronous", "FULL")
         .map_err(err)?;
     conn.pragma_update(None, "foreign_keys", "ON")
         .map_err(err)?;
     migrate(&conn, path)?;
+    // WAL: readers (report, sqlite3, pandas) never block the writer. FULL: a commit survives
+    // a power cut as well as a killed process.
+    conn.pragma_update(None, "journal_mode", "WAL")
+        .map_err(err)?;
     Ok(conn)
 }
 
@@ -163,15 +164,20 @@ fn too_new(conn: &Connection, path: &Path) -> Result<u32, StoreError> {
     Ok(found)
 }
 
-/// Applies the missing migrations, each in its own transaction with its version bump.
+/// Applies the missing migrations and the version bump in one transaction: a file that one of
+/// them does not fit keeps the schema and version it had.
 fn migrate(conn: &Connection, path: &Path) -> Result<(), StoreError> {
     let found = too_new(conn, path)?;
-    for (n, sql) in MIGRATIONS.iter().enumerate().skip(found as usize) {
-        let tx = conn.unchecked_transaction()?;
-        tx.execute_batch(sql)?;
-        tx.pragma_update(None, "user_version", n as u32 + 1)?;
-        tx.commit()?;
+    let known = schema_version();
+    if found == known {
+        return Ok(());
     }
+    let tx = conn.unchecked_transaction()?;
+    for sql in MIGRATIONS.iter().skip(found as usize) {
+        tx.execute_batch(sql)?;
+    }
+    tx.pragma_update(None, "user_version", known)?;
+    tx.commit()?;
     Ok(())
 }
 
@@ -199,6 +205,24 @@ mod tests {
             .query_row("SELECT count(*) FROM episodes", [], |r| r.get(0))
             .unwrap();
         assert_eq!(n, 0);
+    }
+
+    #[test]
+    fn a_file_the_migrations_do_not_fit_is_refused_unchanged() {
+        // Found by the fuzz harness (tests/fuzz/store.rs): a store at the current schema whose
+        // version says 0 failed in the second migration after the first had been committed
+        // and the file switched to WAL; a newer file was switched to WAL before its refusal.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.db");
+        drop(open(&path).unwrap());
+        let conn = Connection::open(&path).unwrap();
+        conn.pragma_update(None, "journal_mode", "DELETE").unwrap();
+        for version in [0, schema_version() + 1] {
+            conn.pragma_update(None, "user_version", version).unwrap();
+            let before = std::fs::read(&path).unwrap();
+            assert!(open(&path).is_err(), "version {version}");
+            assert_eq!(std::fs::read(&path).unwrap(), before, "version {version}");
+        }
     }
 
     #[test]

@@ -94,10 +94,14 @@ fn damaged_store_files_open_or_fail_cleanly() {
             }
             Err(_) => {
                 drop(written);
-                prop_assert_eq!(
-                    std::fs::read(&path).unwrap(),
-                    bytes,
-                    "a store that failed to open was changed"
+                let after = std::fs::read(&path).unwrap();
+                let first_change = after.iter().zip(&bytes).position(|(a, b)| a != b);
+                prop_assert!(
+                    after == bytes,
+                    "a store that failed to open was changed: {} bytes, now {}, first change at {:?}",
+                    bytes.len(),
+                    after.len(),
+                    first_change
                 );
             }
         }

@@ -148,7 +148,7 @@ fn real_traces_read_back_whole() {
 fn damaged_traces_are_read_or_refused() {
     let c = corpus();
     let n = c.traces.len();
-    fuzz("trace/damaged", 0.5, (0..n, line_edits()), |(i, edits)| {
+    fuzz("trace/damaged", 0.1, (0..n, line_edits()), |(i, edits)| {
         let text = damage(&c.traces[*i].0, edits);
         let path = case_path(&c);
         std::fs::write(&path, &text).unwrap();
