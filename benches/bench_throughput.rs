@@ -37,6 +37,7 @@ impl Llm for FixedLatency {
             usage: Usage {
                 tokens_in: 400,
                 tokens_out: 20,
+                estimated: false,
             },
             finish_reason: Some("stop".to_string()),
             latency_ms: self.latency.as_millis() as u64,

@@ -46,6 +46,7 @@ fn trace() -> Vec<Event> {
                 usage: Usage {
                     tokens_in: 500,
                     tokens_out: 60,
+                    estimated: false,
                 },
                 finish_reason: None,
                 latency_ms: 10,

@@ -7,10 +7,11 @@ use super::{bounded, collect_stream, completion, opts, schema};
 use infoseeker::llm::{Request, from_spec};
 use serde_json::{Value, json};
 
-/// The body llama-cpp-python's route handler answers a `json_schema` response_format with
-/// (`RouteErrorHandler` in llama_cpp/server/errors.py wraps FastAPI's validation error of
-/// `ChatCompletionRequestResponseFormat`, whose `type` is `Literal["text", "json_object"]`).
-const REFUSAL: &str = r#"{"error":{"message":"1 validation error:\n  {'type': 'literal_error', 'loc': ('body', 'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\", 'input': 'json_schema', 'ctx': {'expected': \"'text' or 'json_object'\"}}\n  File \"/venv/lib/python3.12/site-packages/llama_cpp/server/app.py\", line 403, in create_chat_completion\n    POST /v1/chat/completions","type":"internal_server_error","param":null,"code":null}}"#;
+/// The body llama-cpp-python 0.3.36 (FastAPI 0.168) answers a `json_schema` response_format
+/// with, as captured from the real server: `RouteErrorHandler` in llama_cpp/server/errors.py
+/// wraps FastAPI's validation error of `ChatCompletionRequestResponseFormat`, whose `type` is
+/// `Literal["text", "json_object"]`, in an HTTP 500.
+const REFUSAL: &str = r#"{"error":{"message":"1 validation error:\n  {'type': 'literal_error', 'loc': ('body', 'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\", 'input': 'json_schema', 'ctx': {'expected': \"'text' or 'json_object'\"}}\n\n  File \"/work/venv-llama/lib/python3.11/site-packages/llama_cpp/server/app.py\", line 376, in create_chat_completion\n    POST /v1/chat/completions","type":"internal_server_error","param":null,"code":null}}"#;
 
 /// Answers like llama-cpp-python: refuses `json_schema`, follows `json_object` with a schema.
 fn like_llama_cpp_python(body: &Value) -> Reply {
@@ -127,7 +128,7 @@ async fn another_server_error_on_the_schema_still_gives_the_schema_up() {
     );
 }
 
-/// A stream as llama-cpp-python sends it (sse-starlette, CRLF line ends): a role chunk, one
+/// A stream as llama-cpp-python 0.3.36 sends it (captured): a role chunk, one
 /// chunk per token, an empty delta with the finish reason, `[DONE]`, and no usage anywhere,
 /// though the request asked for it with `stream_options`.
 fn llama_stream(pieces: &[&str]) -> Vec<Vec<u8>> {
@@ -142,11 +143,8 @@ fn llama_stream(pieces: &[&str]) -> Vec<Vec<u8>> {
             .map(|p| chunk(json!({"content": p}), Value::Null)),
     );
     events.push(chunk(json!({}), json!("stop")));
-    let mut text: String = events
-        .iter()
-        .map(|e| format!("data: {e}\r\n\r\n"))
-        .collect();
-    text.push_str("data: [DONE]\r\n\r\n");
+    let mut text: String = events.iter().map(|e| format!("data: {e}\n\n")).collect();
+    text.push_str("data: [DONE]\n\n");
     text.into_bytes().chunks(5).map(<[u8]>::to_vec).collect()
 }
 
