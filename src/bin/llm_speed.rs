@@ -98,7 +98,7 @@ fn run(llm: &LocalLlm, prompt: Vec<u32>, max_tokens: usize) -> anyhow::Result<Ge
 }
 
 fn decode_rate(g: &Generation) -> f64 {
-    (g.output_tokens.saturating_sub(1)) as f64 / (g.decode_ms / 1e3)
+    g.output_tokens.saturating_sub(1) as f64 / (g.decode_ms / 1e3)
 }
 
 /// Median figures over the runs, keyed as in the JSON output.
