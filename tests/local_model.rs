@@ -430,7 +430,7 @@ fn concurrent_calls_decode_together_with_their_solo_answers() {
         "Write one short plan step.",
     ];
     let request = |i: usize| {
-        let system = if i % 2 == 0 {
+        let system = if i.is_multiple_of(2) {
             long_system()
         } else {
             "You plan for a robot arm.".to_string()
