@@ -8,6 +8,7 @@ pub mod env;
 pub mod llm;
 pub mod paths;
 pub mod prompt;
+pub mod serve;
 pub mod store;
 pub mod text;
 pub mod trace;

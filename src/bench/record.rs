@@ -56,6 +56,7 @@ fn base(key: &EpisodeKey, run_id: i64, status: &str) -> EpisodeRecord {
         error: None,
         trace_path: None,
         finished_at: now_rfc3339(),
+        player: None,
     }
 }
 

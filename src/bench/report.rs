@@ -200,8 +200,14 @@ fn setting_label(e: &EpisodeRecord, builtin_prompts: &str) -> String {
     parts.join(", ")
 }
 
-/// Aggregates the merged rows.
+/// Aggregates the merged rows; every player's episodes pool into their agent's row.
 pub fn build(merged: &Merged) -> Report {
+    build_by(merged, false)
+}
+
+/// Aggregates the merged rows; with `by_player`, the episodes played by hand make one row per
+/// player (`human: alice`).
+pub fn build_by(merged: &Merged, by_player: bool) -> Report {
     let builtin = prompts_hash(&crate::prompt::PromptSet::builtin());
     let order: HashMap<&str, usize> = crate::agent::AgentKind::ALL
         .iter()
@@ -212,7 +218,10 @@ pub fn build(merged: &Merged) -> Report {
     for e in &merged.episodes {
         let key = RowKey {
             order: order.get(e.agent.as_str()).copied().unwrap_or(usize::MAX),
-            agent: agent_label(&e.agent, &e.agent_config),
+            agent: match e.player.as_deref().filter(|_| by_player) {
+                Some(p) => format!("{}: {p}", agent_label(&e.agent, &e.agent_config)),
+                None => agent_label(&e.agent, &e.agent_config),
+            },
             model: e.model.clone(),
             setting: setting_label(e, &builtin),
         };
@@ -615,6 +624,31 @@ mod tests {
             csv.lines().next().unwrap().split(',').count(),
             bayes_line.split(',').count()
         );
+    }
+
+    #[test]
+    fn players_pool_into_the_human_row_or_split_by_player() {
+        let game = |key: &str, player: &str, success: bool| {
+            let mut r = rec(key, "nav/perturbed", "human", success, 4);
+            r.player = Some(player.to_string());
+            r
+        };
+        let merged = Merged {
+            episodes: vec![
+                game("a", "alice", true),
+                game("b", "bob", false),
+                game("c", "alice", true),
+            ],
+            duplicates: 0,
+        };
+        let pooled = build(&merged);
+        let agents: Vec<&str> = pooled.rows.keys().map(|k| k.agent.as_str()).collect();
+        assert_eq!(agents, ["human"]);
+        assert_eq!(pooled.rows.values().next().unwrap().total().n, 3);
+        let split = build_by(&merged, true);
+        let agents: Vec<&str> = split.rows.keys().map(|k| k.agent.as_str()).collect();
+        assert_eq!(agents, ["human: alice", "human: bob"]);
+        assert!(split.markdown().contains("| human: alice |"));
     }
 
     #[test]

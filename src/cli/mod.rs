@@ -10,6 +10,7 @@ pub mod play;
 pub mod reference_cmd;
 pub mod report_cmd;
 pub mod run_cmd;
+pub mod serve_cmd;
 
 use clap::{Args, Parser, Subcommand};
 use std::process::ExitCode;
@@ -49,6 +50,8 @@ pub enum Command {
     Play(play::PlayArgs),
     /// Manage the embedded model (`model fetch`).
     Model(model_cmd::ModelArgs),
+    /// A classroom over SSH: a playground for every student, the presenter's to watch.
+    Serve(serve_cmd::ServeArgs),
 }
 
 #[derive(Debug, Args)]
@@ -72,6 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Ask(a)) => ask::run(a),
         Some(Command::Play(a)) => play::run(a),
         Some(Command::Model(a)) => model_cmd::run(a),
+        Some(Command::Serve(a)) => serve_cmd::run(a),
         None => play::run(cli.play),
     }
 }

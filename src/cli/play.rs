@@ -61,7 +61,8 @@ fn default_model(agent: AgentKind) -> String {
     }
 }
 
-pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
+/// The episode the arguments describe (checked: task, instance range, agent).
+pub fn setup_of(args: &PlayArgs) -> anyhow::Result<Setup> {
     let task: TaskId = args.task.parse()?;
     if args.instance >= crate::env::INSTANCES {
         anyhow::bail!(
@@ -85,13 +86,17 @@ pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_default(),
         ..AgentConfig::default()
     };
-    let setup = Setup {
+    Ok(Setup {
         task,
         instance: args.instance,
         agent,
-        model: args.model.unwrap_or_else(|| default_model(agent)),
+        model: args.model.clone().unwrap_or_else(|| default_model(agent)),
         config,
-    };
+    })
+}
+
+pub fn run(args: PlayArgs) -> anyhow::Result<ExitCode> {
+    let setup = setup_of(&args)?;
     run_tui(PlayOptions {
         setup,
         theme: args.theme,

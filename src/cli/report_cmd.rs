@@ -1,6 +1,6 @@
 //! `infoseeker report`: the tables and curves of one or more store files (shards merge).
 
-use crate::bench::report::{build, load};
+use crate::bench::report::{build_by, load};
 use crate::bench::svg;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -24,13 +24,16 @@ pub struct ReportArgs {
     /// Also write the success curves as SVG files into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Split the `human` row into one row per player (episodes played over `serve`).
+    #[arg(long)]
+    pub by_player: bool,
 }
 
 pub fn run(args: ReportArgs) -> anyhow::Result<ExitCode> {
     for p in &args.db {
         anyhow::ensure!(p.exists(), "no store file at {}", p.display());
     }
-    let report = build(&load(&args.db)?);
+    let report = build_by(&load(&args.db)?, args.by_player);
     match args.format {
         // Agent, model and task names come from the store's file: made inert like any outside
         // text.

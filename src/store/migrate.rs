@@ -97,6 +97,9 @@ const MIGRATIONS: &[&str] = &[
         derived_success_phase!(),
         ";"
     ),
+    // 2 -> 3: who played an episode by hand (the SSH user name of a `serve` session); NULL
+    // for every agent's episode.
+    "ALTER TABLE episodes ADD COLUMN player TEXT;",
 ];
 
 /// The schema version this program writes.
@@ -264,7 +267,7 @@ mod tests {
         let v: u32 = conn
             .pragma_query_value(None, "user_version", |r| r.get(0))
             .unwrap();
-        assert_eq!(v, 2);
+        assert_eq!(v, schema_version());
         let phases: Vec<(String, Option<String>)> = conn
             .prepare("SELECT episode_key, success_phase FROM episodes ORDER BY episode_key")
             .unwrap()

@@ -65,6 +65,8 @@ pub struct EpisodeRecord {
     pub error: Option<String>,
     pub trace_path: Option<String>,
     pub finished_at: String,
+    /// Who played it by hand (the `human` agent in a `serve` session); `None` otherwise.
+    pub player: Option<String>,
 }
 
 /// Adds a run and returns its id.
@@ -112,9 +114,9 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             model, repeat, seed, max_steps, max_attempts, wall_clock_ms, generation, prompts,
             status, success, steps, attempts, llm_calls, tokens_in, tokens_out, cost_usd, wall_ms,
             stop, success_step, success_attempt, bits_per_step, failure, error, trace_path,
-            finished_at, success_phase)
+            finished_at, success_phase, player)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18,
-            ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33)
+            ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34)
          ON CONFLICT(episode_key) DO UPDATE SET
             run_id = excluded.run_id, status = excluded.status, success = excluded.success,
             steps = excluded.steps, attempts = excluded.attempts, llm_calls = excluded.llm_calls,
@@ -123,7 +125,8 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             success_step = excluded.success_step, success_attempt = excluded.success_attempt,
             bits_per_step = excluded.bits_per_step, failure = excluded.failure,
             error = excluded.error, trace_path = excluded.trace_path,
-            finished_at = excluded.finished_at, success_phase = excluded.success_phase",
+            finished_at = excluded.finished_at, success_phase = excluded.success_phase,
+            player = excluded.player",
         params![
             e.episode_key,
             e.run_id,
@@ -158,6 +161,7 @@ pub fn record_episode(conn: &mut Connection, e: &EpisodeRecord) -> Result<bool, 
             e.trace_path,
             e.finished_at,
             e.success_phase,
+            e.player,
         ],
     )?;
     tx.commit()?;
@@ -204,12 +208,13 @@ fn from_row(r: &Row<'_>) -> rusqlite::Result<EpisodeRecord> {
         trace_path: r.get(30)?,
         finished_at: r.get(31)?,
         success_phase: r.get(32)?,
+        player: r.get(33)?,
     })
 }
 
 /// Every episode row, in key order (stable across files and reruns). A file opened read-only
 /// before its migration to schema version 2 gives each row the success phase the migration
-/// would derive.
+/// would derive; before version 3, no row has a player.
 pub fn load_episodes(conn: &Connection) -> Result<Vec<EpisodeRecord>, StoreError> {
     let has_phase: bool = conn.query_row(
         "SELECT EXISTS (SELECT 1 FROM pragma_table_info('episodes') WHERE name = 'success_phase')",
@@ -221,8 +226,14 @@ pub fn load_episodes(conn: &Connection) -> Result<Vec<EpisodeRecord>, StoreError
     } else {
         super::migrate::DERIVED_SUCCESS_PHASE
     };
+    let has_player: bool = conn.query_row(
+        "SELECT EXISTS (SELECT 1 FROM pragma_table_info('episodes') WHERE name = 'player')",
+        [],
+        |r| r.get(0),
+    )?;
+    let player = if has_player { "player" } else { "NULL" };
     let mut stmt = conn.prepare(&format!(
-        "SELECT {COLUMNS}, {phase} FROM episodes ORDER BY episode_key"
+        "SELECT {COLUMNS}, {phase}, {player} FROM episodes ORDER BY episode_key"
     ))?;
     let rows = stmt.query_map([], from_row)?.collect::<Result<_, _>>()?;
     Ok(rows)
@@ -269,6 +280,7 @@ pub(crate) mod tests {
             error: None,
             trace_path: None,
             finished_at: "2026-01-01T00:00:00Z".to_string(),
+            player: None,
         }
     }
 
@@ -324,6 +336,37 @@ pub(crate) mod tests {
             )
             .unwrap();
         assert_eq!(raw.as_deref(), Some("seek"));
+    }
+
+    #[test]
+    fn the_player_round_trips_and_older_files_have_none() {
+        let (dir, mut conn) = store();
+        let mut played = record("k1", FINISHED, true);
+        played.agent = "human".to_string();
+        played.player = Some("alice".to_string());
+        record_episode(&mut conn, &played).unwrap();
+        assert_eq!(load_episodes(&conn).unwrap(), [played]);
+        // A file from before the player column still loads, every player `None`.
+        drop(conn);
+        let old = dir.path().join("old.db");
+        let c = Connection::open(&old).unwrap();
+        c.execute_batch(
+            "CREATE TABLE episodes (episode_key TEXT, run_id INTEGER, suite TEXT, task TEXT,
+             instance INTEGER, agent TEXT, agent_config TEXT, model TEXT, repeat INTEGER,
+             seed INTEGER, max_steps INTEGER, max_attempts INTEGER, wall_clock_ms INTEGER,
+             generation TEXT, prompts TEXT, status TEXT, success INTEGER, steps INTEGER,
+             attempts INTEGER, llm_calls INTEGER, tokens_in INTEGER, tokens_out INTEGER,
+             cost_usd REAL, wall_ms INTEGER, stop TEXT, success_step INTEGER,
+             success_attempt INTEGER, bits_per_step REAL, failure TEXT, error TEXT,
+             trace_path TEXT, finished_at TEXT, success_phase TEXT);
+             INSERT INTO episodes VALUES ('k', 1, 'v1', 'nav/basic', 0, 'human', '{}', 'none',
+             0, NULL, 100, 20, NULL, '{}', 'p', 'finished', 1, 3, 1, 0, 0, 0, NULL, 5,
+             'success', 3, 1, NULL, NULL, NULL, NULL, 'now', 'task');",
+        )
+        .unwrap();
+        let rows = load_episodes(&c).unwrap();
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].player, None);
     }
 
     #[test]

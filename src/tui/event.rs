@@ -43,6 +43,8 @@ pub enum AppEvent {
     Models(Vec<ModelEntry>),
     /// The spinner's clock (only while something waits).
     Tick,
+    /// A line for the message bar from outside the app (a server's idle warning).
+    Notice(String),
     /// SIGTERM, SIGHUP or SIGINT: restore the terminal and leave.
     Terminate,
 }

@@ -3,6 +3,7 @@
 //! [`AppEvent`]s on one channel, and it redraws only after something happened.
 
 pub mod app;
+pub mod bytes;
 pub mod editor;
 pub mod event;
 pub mod glyphs;
@@ -12,23 +13,25 @@ pub mod keymap;
 pub mod models;
 pub mod panes;
 pub mod pickers;
+pub mod remote;
+pub mod session;
 pub mod terminal;
 pub mod text;
 pub mod theme;
 pub mod ui;
+pub mod watch;
 
-use crate::agent::{EpisodeSpec, run_episode};
 use crate::prompt::PromptSet;
 use app::{App, Setup};
-use event::{AppEvent, Effect, Launch};
+use event::AppEvent;
 use glyphs::Glyphs;
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
 use ratatui::crossterm::event::{self as term, Event as TermEvent};
+use session::SessionHooks;
 use std::path::PathBuf;
-use std::time::Duration;
 use theme::Theme;
-use tokio::sync::mpsc::{UnboundedReceiver, UnboundedSender, unbounded_channel};
+use tokio::sync::mpsc::{UnboundedSender, unbounded_channel};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TuiError {
@@ -55,29 +58,47 @@ pub struct PlayOptions {
 
 /// Builds the app the options describe (no terminal involved: tests use it too).
 pub fn build_app(opts: &PlayOptions) -> Result<App, TuiError> {
-    let env = |k: &str| std::env::var(k).ok();
+    build_app_in(opts, &|k: &str| std::env::var(k).ok(), true)
+}
+
+/// Builds the app with the environment variables `env` gives (a remote client's own `TERM`,
+/// `NO_COLOR` and locale). Without `user_files` nothing of the user's directories is read:
+/// themes are built-in ones, prompts the shipped ones, and prompt edits stay in memory.
+pub fn build_app_in(
+    opts: &PlayOptions,
+    env: &dyn Fn(&str) -> Option<String>,
+    user_files: bool,
+) -> Result<App, TuiError> {
     let theme = match &opts.theme {
+        Some(name) if !user_files && !theme::BUILTIN.iter().any(|(n, _)| n == name) => {
+            return Err(theme::ThemeError::NotFound { name: name.clone() }.into());
+        }
         Some(name) => {
             // A name that is neither built in nor a file may be one of the user's themes.
             let user = crate::paths::user_themes()
                 .map(|d| d.join(format!("{name}.toml")))
                 .filter(|p| p.is_file() && !theme::BUILTIN.iter().any(|(n, _)| n == name));
             match user {
-                Some(p) => Theme::load(&p.display().to_string(), &env)?,
-                None => Theme::load(name, &env)?,
+                Some(p) => Theme::load(&p.display().to_string(), env)?,
+                None => Theme::load(name, env)?,
             }
         }
-        None => Theme::from_env_default(),
+        None => Theme::from_env(env),
     };
-    let glyphs = Glyphs::choose(opts.ascii, &env);
+    let glyphs = Glyphs::choose(opts.ascii, env);
     let mut prompts = PromptSet::builtin();
-    let dir = editor::prompt_dir();
+    let dir = if user_files {
+        editor::prompt_dir()
+    } else {
+        None
+    };
     if let Some(d) = dir.as_ref().filter(|d| d.is_dir()) {
         prompts.overlay_dir(d)?;
     }
     let mut app = App::new(opts.setup.clone(), prompts, theme, glyphs);
-    app.models = pickers::configured_models(&env);
-    if let Some(path) = &opts.trace {
+    app.prompt_dir = dir;
+    app.models = pickers::configured_models(env);
+    if let Some(path) = opts.trace.as_ref().filter(|_| user_files) {
         let events = crate::trace::read(path)?;
         app.load_recorded(events, path.clone());
     }
@@ -98,8 +119,14 @@ pub fn run(opts: PlayOptions) -> Result<(), TuiError> {
     result
 }
 
-async fn run_app(mut app: App) -> Result<(), TuiError> {
-    let (tx, mut rx) = unbounded_channel::<AppEvent>();
+async fn run_app(app: App) -> Result<(), TuiError> {
+    run_on_terminal(app, SessionHooks::local()).await
+}
+
+/// Runs `app` on the process's own terminal with `hooks` (the local playground, or a server's
+/// presenter), until the person quits.
+pub async fn run_on_terminal(app: App, hooks: SessionHooks) -> Result<(), TuiError> {
+    let (tx, rx) = unbounded_channel::<AppEvent>();
     terminal::install_panic_hook();
     terminal::enter()?;
     let _guard = terminal::Guard;
@@ -109,83 +136,7 @@ async fn run_app(mut app: App) -> Result<(), TuiError> {
     spawn_input(tx.clone());
     spawn_signals(tx.clone());
     spawn_model_search(tx.clone());
-
-    let mut ticker: Option<tokio::task::JoinHandle<()>> = None;
-    let first = if app.state == app::RunState::Recorded {
-        Vec::new()
-    } else {
-        app.start()
-    };
-    let mut pending = first;
-    // Each pass handles what arrived, then draws once: a redraw happens only after an event.
-    loop {
-        for fx in std::mem::take(&mut pending) {
-            match fx {
-                Effect::Start(l) => start_episode(*l, &tx),
-                Effect::Ticking(on) => {
-                    if let Some(t) = ticker.take() {
-                        t.abort();
-                    }
-                    if on {
-                        ticker = Some(spawn_ticker(tx.clone()));
-                    }
-                }
-                Effect::Suspend => {
-                    terminal::suspend()?;
-                    repaint(&mut term)?;
-                }
-                Effect::Redraw => repaint(&mut term)?,
-                Effect::Quit => return Ok(()),
-            }
-        }
-        term.draw(|f| ui::draw(f, &mut app))?;
-        let Some(ev) = rx.recv().await else {
-            return Ok(());
-        };
-        forced_panic(&ev);
-        pending.extend(app.handle(ev));
-        // Take whatever else is queued (a burst of tokens) before drawing once.
-        drain(&mut rx, &mut app, &mut pending);
-    }
-}
-
-/// Makes the next frame draw the whole screen: whatever wrote to the terminal behind the
-/// playground's back is gone. `Terminal::clear` would ask the terminal for the cursor position
-/// while the reader thread holds the input, so the screen is cleared by hand and a blank frame
-/// resets ratatui's idea of what is shown.
-fn repaint(term: &mut Terminal<CrosstermBackend<std::io::Stdout>>) -> std::io::Result<()> {
-    ratatui::crossterm::execute!(
-        std::io::stdout(),
-        ratatui::crossterm::terminal::Clear(ratatui::crossterm::terminal::ClearType::All)
-    )?;
-    term.draw(|f| f.render_widget(ratatui::widgets::Clear, f.area()))?;
-    Ok(())
-}
-
-/// Debug builds only: with `INFOSEEKER_TEST_PANIC=KEY` set, pressing that key panics on the
-/// UI thread, so that tests can check that a panic gives the terminal back.
-fn forced_panic(ev: &AppEvent) {
-    #[cfg(debug_assertions)]
-    if let AppEvent::Key(k) = ev
-        && let ratatui::crossterm::event::KeyCode::Char(c) = k.code
-        && std::env::var("INFOSEEKER_TEST_PANIC").is_ok_and(|v| v == c.to_string())
-    {
-        panic!("forced by INFOSEEKER_TEST_PANIC={c}");
-    }
-    #[cfg(not(debug_assertions))]
-    let _ = ev;
-}
-
-fn drain(rx: &mut UnboundedReceiver<AppEvent>, app: &mut App, pending: &mut Vec<Effect>) {
-    for _ in 0..256 {
-        match rx.try_recv() {
-            Ok(ev) => {
-                forced_panic(&ev);
-                pending.extend(app.handle(ev));
-            }
-            Err(_) => break,
-        }
-    }
+    session::drive(app, &mut term, tx, rx, &hooks).await
 }
 
 /// The keyboard, paste and resize events, read on their own thread (the read blocks).
@@ -237,107 +188,4 @@ fn spawn_model_search(tx: UnboundedSender<AppEvent>) {
             let _ = tx.send(AppEvent::Models(found));
         }
     });
-}
-
-fn spawn_ticker(tx: UnboundedSender<AppEvent>) -> tokio::task::JoinHandle<()> {
-    tokio::spawn(async move {
-        let mut every = tokio::time::interval(Duration::from_millis(100));
-        loop {
-            every.tick().await;
-            if tx.send(AppEvent::Tick).is_err() {
-                return;
-            }
-        }
-    })
-}
-
-/// Where the playground records its episodes: `<data dir>/traces/`.
-fn trace_path(l: &Launch) -> Option<PathBuf> {
-    let stamp = crate::agent::runner::now_rfc3339().replace(':', "");
-    let task = l.task.as_str().replace('/', "-");
-    let dir = crate::paths::traces()?;
-    // No trace rather than no episode when the directory cannot be made.
-    std::fs::create_dir_all(&dir).ok()?;
-    Some(dir.join(format!(
-        "{stamp}-{task}-{}-{}-r{}.jsonl",
-        l.instance, l.agent, l.run
-    )))
-}
-
-fn panic_text(e: tokio::task::JoinError) -> String {
-    if e.is_cancelled() {
-        return "the episode was cancelled".to_string();
-    }
-    let p = e.into_panic();
-    let msg = p
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown".to_string());
-    format!("the episode crashed: {msg}")
-}
-
-/// Spawns the episode (its model is built there, off the UI thread); everything it says comes
-/// back as events.
-fn start_episode(l: Launch, tx: &UnboundedSender<AppEvent>) {
-    let run = l.run;
-    let tx = tx.clone();
-    tokio::spawn(async move {
-        let outcome = episode(l, &tx).await;
-        let _ = tx.send(AppEvent::Ended { run, outcome });
-    });
-}
-
-async fn episode(
-    l: Launch,
-    tx: &UnboundedSender<AppEvent>,
-) -> Result<crate::trace::Summary, String> {
-    let run = l.run;
-    let trace = trace_path(&l);
-    let llm = if l.agent.needs_model() {
-        let (spec, answers) = (l.model.clone(), l.answers);
-        let ui = tx.clone();
-        let built = tokio::task::spawn_blocking(move || models::build(&spec, run, &ui, answers))
-            .await
-            .map_err(panic_text)??;
-        match built {
-            Some(m) => Some(m),
-            None => {
-                return Err(format!(
-                    "no model configured: the {} agent needs one (pick it with M, or pick the \
-                     bayes, human or scripted agent with A)",
-                    l.agent
-                ));
-            }
-        }
-    } else {
-        None
-    };
-    let (utx, mut urx) = unbounded_channel();
-    let mut spec = EpisodeSpec::new(l.task, l.instance, l.agent);
-    spec.config = l.config;
-    spec.llm = llm;
-    spec.prompts = l.prompts;
-    spec.control = Some(l.control);
-    spec.updates = Some(utx);
-    spec.replay = l.replay;
-    spec.human = l.human;
-    spec.trace_path = trace;
-    spec.generation.structured = crate::llm::options::structured_by_default(&l.model);
-    spec.observer = crate::bayes::observer::for_task(l.task, l.instance);
-    let fwd = tx.clone();
-    let forward = tokio::spawn(async move {
-        while let Some(update) = urx.recv().await {
-            if fwd.send(AppEvent::Episode { run, update }).is_err() {
-                return;
-            }
-        }
-    });
-    let joined = tokio::spawn(run_episode(spec)).await;
-    let _ = forward.await;
-    match joined {
-        Ok(Ok(r)) => Ok(r.summary),
-        Ok(Err(e)) => Err(e.to_string()),
-        Err(e) => Err(panic_text(e)),
-    }
 }

@@ -187,12 +187,17 @@ fn parse_colour(s: &str) -> Option<Color> {
 impl Theme {
     /// The default theme (16 ANSI colours), honouring the environment's NO_COLOR and COLORTERM.
     pub fn from_env_default() -> Self {
+        Theme::from_env(&|k| std::env::var(k).ok())
+    }
+
+    /// The default theme under the environment `env` gives.
+    pub fn from_env(env: &dyn Fn(&str) -> Option<String>) -> Self {
         let mut t = Theme {
             styles: defaults(),
             no_color: false,
             truecolor: false,
         };
-        t.apply_env(&|k| std::env::var(k).ok());
+        t.apply_env(env);
         t
     }
 

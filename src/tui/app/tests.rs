@@ -1,8 +1,10 @@
 //! The app's state machine, driven by events as the loop would drive it.
 
 use super::*;
+use crate::agent::Update;
 use crate::llm::{Request, Response, Usage};
 use crate::trace::{Header, NoteKind, StopReason};
+use crate::tui::event::Launch;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 fn setup(agent: AgentKind) -> Setup {

@@ -1,0 +1,602 @@
+//! `infoseeker serve` against the real OpenSSH client on loopback: sessions in tmux windows
+//! (two at once, independent; a resize redraws at the new size; `q` gives the client's shell
+//! status 0), every refusal (a key not authorized, a shell command, port forwarding), a killed
+//! client's session counted out, a watcher following the presenter, and a game played by hand
+//! over SSH in `report --db`. Without ssh, ssh-keygen or tmux each test fails under `CI=true`
+//! and is skipped, saying why, elsewhere.
+
+#[path = "support/prereq.rs"]
+mod prereq;
+
+use std::io::Read;
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_infoseeker");
+
+fn tools_missing() -> Option<String> {
+    for (tool, arg) in [("ssh", "-V"), ("ssh-keygen", "-?"), ("tmux", "-V")] {
+        if let Err(e) = Command::new(tool).arg(arg).output() {
+            return Some(format!(
+                "{tool} is not installed ({e}; apt-get install openssh-client tmux)"
+            ));
+        }
+    }
+    None
+}
+
+/// Waits (bounded) until `f` gives something; panics with `what` and the last value seen.
+fn wait<T>(what: &str, mut f: impl FnMut() -> Result<T, String>) -> T {
+    let deadline = Instant::now() + Duration::from_secs(25);
+    loop {
+        match f() {
+            Ok(v) => return v,
+            Err(last) if Instant::now() > deadline => panic!("waited for {what}; last:\n{last}"),
+            Err(_) => std::thread::sleep(Duration::from_millis(100)),
+        }
+    }
+}
+
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
+}
+
+fn keygen(path: &Path) {
+    let ok = Command::new("ssh-keygen")
+        .args(["-q", "-t", "ed25519", "-N", "", "-C", "test", "-f"])
+        .arg(path)
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "ssh-keygen failed");
+}
+
+/// A private home with alice's key authorized and mallory's not.
+struct Home {
+    dir: tempfile::TempDir,
+    port: u16,
+}
+
+impl Home {
+    fn new() -> Home {
+        let dir = tempfile::tempdir().unwrap();
+        keygen(&dir.path().join("alice"));
+        keygen(&dir.path().join("mallory"));
+        let alice = std::fs::read_to_string(dir.path().join("alice.pub")).unwrap();
+        std::fs::write(dir.path().join("authorized_keys"), alice).unwrap();
+        Home {
+            dir,
+            port: free_port(),
+        }
+    }
+
+    fn path(&self, rel: &str) -> PathBuf {
+        self.dir.path().join(rel)
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.path("serve.log")).unwrap_or_default()
+    }
+
+    /// The server's command line (its own home, log file, authorized keys).
+    fn serve_args(&self, extra: &[&str]) -> Vec<String> {
+        let mut v: Vec<String> = [
+            "serve",
+            "--listen",
+            &format!("127.0.0.1:{}", self.port),
+            "--host-key",
+            &self.path("host_key").display().to_string(),
+            "--authorized-keys",
+            &self.path("authorized_keys").display().to_string(),
+            "--log",
+            &self.path("serve.log").display().to_string(),
+            "--task",
+            "nav/basic",
+            "--agent",
+            "bayes",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    }
+
+    fn env(&self, cmd: &mut Command) {
+        let h = self.dir.path();
+        cmd.env("HOME", h)
+            .env("XDG_CONFIG_HOME", h.join("config"))
+            .env("XDG_DATA_HOME", h.join("data"))
+            .env("XDG_CACHE_HOME", h.join("cache"));
+    }
+
+    /// Starts the server in the background and waits until it listens.
+    fn serve(&self, extra: &[&str]) -> Served {
+        let mut cmd = Command::new(BIN);
+        cmd.args(self.serve_args(extra))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        self.env(&mut cmd);
+        let child = cmd.spawn().unwrap();
+        let served = Served(child);
+        self.wait_listening();
+        served
+    }
+
+    fn wait_listening(&self) {
+        wait("the server to listen", || {
+            let log = self.log();
+            if log.contains("listening on") {
+                Ok(())
+            } else {
+                Err(log)
+            }
+        });
+    }
+
+    fn wait_log(&self, want: &str) -> String {
+        wait(&format!("{want:?} in the log"), || {
+            let log = self.log();
+            if log.contains(want) {
+                Ok(log)
+            } else {
+                Err(log)
+            }
+        })
+    }
+
+    /// The ssh client's arguments for `user` with `key` (no user config, no known hosts).
+    fn ssh_args(&self, key: &str, extra: &[&str]) -> Vec<String> {
+        let mut v: Vec<String> = vec![
+            "-F".into(),
+            "/dev/null".into(),
+            "-p".into(),
+            self.port.to_string(),
+            "-i".into(),
+            self.path(key).display().to_string(),
+            "-o".into(),
+            "StrictHostKeyChecking=no".into(),
+            "-o".into(),
+            "UserKnownHostsFile=/dev/null".into(),
+            "-o".into(),
+            "IdentitiesOnly=yes".into(),
+            "-o".into(),
+            "BatchMode=yes".into(),
+            "-o".into(),
+            "LogLevel=ERROR".into(),
+            "-o".into(),
+            "SendEnv=LANG".into(),
+        ];
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    }
+
+    /// The shell line that runs ssh in a tmux window and prints its exit status after.
+    fn ssh_line(&self, command: &str) -> String {
+        let args = self.ssh_args("alice", &["-tt", "alice@127.0.0.1"]);
+        let quoted = if command.is_empty() {
+            String::new()
+        } else {
+            format!(" '{command}'")
+        };
+        format!(
+            "env LANG=C.UTF-8 ssh {}{quoted}; echo \"exit=$?\"",
+            args.join(" ")
+        )
+    }
+}
+
+/// The background server, killed when the test ends.
+struct Served(Child);
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A private tmux server with one window per client.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn start(name: &str) -> Tmux {
+        let t = Tmux {
+            socket: format!("infoseeker-serve-{name}-{}", std::process::id()),
+        };
+        t.tmux(&[
+            "new-session",
+            "-d",
+            "-s",
+            "t",
+            "-n",
+            "main",
+            "-x",
+            "80",
+            "-y",
+            "24",
+            "sh",
+        ]);
+        t
+    }
+
+    fn tmux(&self, args: &[&str]) -> String {
+        let out = Command::new("tmux")
+            .args(["-L", &self.socket, "-f", "/dev/null"])
+            .args(args)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn window(&self, name: &str) {
+        self.tmux(&["new-window", "-d", "-t", "t", "-n", name, "sh"]);
+        self.resize(name, 80, 24);
+    }
+
+    fn resize(&self, name: &str, x: u16, y: u16) {
+        self.tmux(&[
+            "resize-window",
+            "-t",
+            &format!("t:{name}"),
+            "-x",
+            &x.to_string(),
+            "-y",
+            &y.to_string(),
+        ]);
+    }
+
+    fn run(&self, window: &str, line: &str) {
+        self.tmux(&["send-keys", "-t", &format!("t:{window}"), "-l", line]);
+        self.keys(window, &["Enter"]);
+    }
+
+    fn keys(&self, window: &str, keys: &[&str]) {
+        for k in keys {
+            self.tmux(&["send-keys", "-t", &format!("t:{window}"), k]);
+        }
+    }
+
+    fn screen(&self, window: &str) -> String {
+        self.tmux(&["capture-pane", "-p", "-t", &format!("t:{window}")])
+    }
+
+    fn wait_for(&self, window: &str, want: &[&str]) -> String {
+        wait(&format!("{want:?} in window {window}"), || {
+            let s = self.screen(window);
+            if want.iter().all(|w| s.contains(w)) {
+                Ok(s)
+            } else {
+                Err(s)
+            }
+        })
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        self.tmux(&["kill-server"]);
+    }
+}
+
+/// The `Trajectory · n/m` part of a screen's trajectory title.
+fn trajectory(screen: &str) -> String {
+    screen
+        .lines()
+        .find_map(|l| {
+            let at = l.find("Trajectory · ")?;
+            let rest = &l[at..];
+            let end = rest[("Trajectory · ").len()..]
+                .find(' ')
+                .map_or(rest.len(), |e| e + "Trajectory · ".len());
+            Some(rest[..end].to_string())
+        })
+        .unwrap_or_default()
+}
+
+fn widest(screen: &str) -> usize {
+    screen
+        .lines()
+        .map(|l| l.trim_end().chars().count())
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn two_sessions_are_independent_resize_redraws_and_q_exits_zero() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&[]);
+    let t = Tmux::start("two");
+    t.window("a");
+    t.window("b");
+    t.run("a", &home.ssh_line("play --task nav/basic"));
+    t.run("b", &home.ssh_line("play --task arm/basic"));
+    let a0 = t.wait_for("a", &["nav/basic #0", "│bayes│", "Trajectory"]);
+    let b0 = t.wait_for("b", &["arm/basic #0", "│bayes│", "Trajectory"]);
+    home.wait_log("(2 active)");
+
+    // Stepping in one session moves its episode only.
+    t.keys("a", &["s", "s", "s"]);
+    wait("session a to step", || {
+        let s = t.screen("a");
+        if trajectory(&s) != trajectory(&a0) {
+            Ok(())
+        } else {
+            Err(s)
+        }
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(
+        trajectory(&t.screen("b")),
+        trajectory(&b0),
+        "b did not move"
+    );
+
+    // A resized window is redrawn at its new size.
+    assert_eq!(widest(&t.screen("b")), 80);
+    t.resize("b", 110, 30);
+    wait("b redrawn at 110 columns", || {
+        let s = t.screen("b");
+        if widest(&s) == 110 && s.lines().count() >= 29 && s.contains("arm/basic #0") {
+            Ok(())
+        } else {
+            Err(s)
+        }
+    });
+
+    // `q` ends each session and the client exits 0.
+    t.keys("a", &["q"]);
+    t.wait_for("a", &["exit=0"]);
+    t.keys("b", &["q"]);
+    t.wait_for("b", &["exit=0"]);
+    home.wait_log("session ended (0 active)");
+}
+
+#[test]
+fn a_key_not_authorized_is_refused() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&[]);
+    let out = Command::new("ssh")
+        .args(home.ssh_args("mallory", &["-T", "mallory@127.0.0.1", "watch"]))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(255), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("Permission denied"), "{err}");
+    let log = home.wait_log("offered a key that is not authorized");
+    assert!(!log.contains("authenticated by"), "{log}");
+}
+
+#[test]
+fn a_shell_command_is_refused_and_runs_nothing() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&[]);
+    let marker = home.path("touched");
+    for command in ["ls /".to_string(), format!("touch {}", marker.display())] {
+        let out = Command::new("ssh")
+            .args(home.ssh_args("alice", &["-T", "alice@127.0.0.1", &command]))
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{command}: {out:?}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 1, "one line: {text}");
+        assert!(lines[0].starts_with("infoseeker serve: "), "{text}");
+        assert!(
+            !text.contains("proc") && !text.contains("usr"),
+            "no listing: {text}"
+        );
+    }
+    assert!(!marker.exists(), "nothing ran");
+    home.wait_log("refused: ");
+}
+
+#[test]
+fn port_forwarding_is_refused() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&[]);
+    // Local forwarding: the tunnel opens on the client, the server refuses each channel.
+    let local = free_port();
+    let spec = format!("{local}:127.0.0.1:{}", home.port);
+    let mut ssh = Command::new("ssh")
+        .args(home.ssh_args("alice", &["-N", "-L", &spec, "alice@127.0.0.1"]))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut conn = wait("the forwarded port to listen", || {
+        TcpStream::connect(("127.0.0.1", local)).map_err(|e| e.to_string())
+    });
+    conn.set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let mut buf = [0u8; 64];
+    let n = conn.read(&mut buf).unwrap_or(0);
+    assert_eq!(n, 0, "nothing came through the tunnel: {:?}", &buf[..n]);
+    home.wait_log("refused port forwarding (direct-tcpip to 127.0.0.1");
+    let _ = ssh.kill();
+    let _ = ssh.wait();
+
+    // Remote forwarding: refused at the request.
+    let out = Command::new("ssh")
+        .args(home.ssh_args(
+            "alice",
+            &[
+                "-N",
+                "-o",
+                "ExitOnForwardFailure=yes",
+                "-R",
+                "0:127.0.0.1:9",
+                "alice@127.0.0.1",
+            ],
+        ))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0), "{out:?}");
+    home.wait_log("refused remote port forwarding");
+}
+
+#[test]
+fn a_killed_client_leaves_the_session_count_where_it_was() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&[]);
+    let mut ssh = Command::new("ssh")
+        .args(home.ssh_args("alice", &["-tt", "alice@127.0.0.1"]))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    home.wait_log("(1 active)");
+    ssh.kill().unwrap(); // SIGKILL
+    let _ = ssh.wait();
+    home.wait_log("session ended (0 active)");
+}
+
+#[test]
+fn a_watcher_follows_the_presenter() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let t = Tmux::start("watch");
+    t.window("w");
+    t.resize("w", 100, 30);
+    let h = home.dir.path().display();
+    let args = home.serve_args(&["--present"]);
+    t.run(
+        "main",
+        &format!(
+            "env HOME={h} XDG_CONFIG_HOME={h}/config XDG_DATA_HOME={h}/data TERM=xterm-256color \
+             LANG=C.UTF-8 {BIN} {}",
+            args.join(" ")
+        ),
+    );
+    t.wait_for("main", &["nav/basic #0", "│bayes│"]);
+    home.wait_listening();
+    t.run("w", &home.ssh_line("watch"));
+    let w0 = t.wait_for("w", &["nav/basic #0", "│bayes│"]);
+    assert_eq!(widest(&w0), 100, "the watcher draws at its own size:\n{w0}");
+
+    // The presenter steps; the watcher shows the same trajectory.
+    t.keys("main", &["s", "s", "s", "s"]);
+    let p = wait("the presenter to step", || {
+        let s = t.screen("main");
+        let tr = trajectory(&s);
+        if tr != trajectory(&w0) && !tr.is_empty() {
+            Ok(tr)
+        } else {
+            Err(s)
+        }
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let p = trajectory(&t.screen("main")).max(p);
+    wait("the watcher to follow", || {
+        let s = t.screen("w");
+        if trajectory(&s) == p {
+            Ok(())
+        } else {
+            Err(format!("{p}\n{s}"))
+        }
+    });
+
+    // A watcher's step key does nothing to the presenter.
+    t.keys("w", &["s", "s"]);
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(trajectory(&t.screen("main")), p);
+    t.keys("w", &["q"]);
+    t.wait_for("w", &["exit=0"]);
+    t.keys("main", &["q"]);
+}
+
+#[test]
+fn a_game_played_by_hand_over_ssh_is_in_the_report() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let db = home.path("class.db");
+    let _server = home.serve(&["--db", &db.display().to_string()]);
+    let t = Tmux::start("human");
+    t.window("a");
+    t.run(
+        "a",
+        &home.ssh_line("play --task nav/basic --instance 2 --agent human"),
+    );
+    t.wait_for("a", &["action>", "│human│"]);
+    let task: infoseeker::env::TaskId = "nav/basic".parse().unwrap();
+    let plan = infoseeker::env::Env::open(task, 2)
+        .unwrap()
+        .solve()
+        .unwrap();
+    for (i, action) in plan.iter().enumerate() {
+        t.tmux(&["send-keys", "-t", "t:a", "-l", action]);
+        t.keys("a", &["Enter"]);
+        t.wait_for("a", &[&format!("step {}:", i + 1)]);
+    }
+    t.wait_for("a", &["success"]);
+    // A second game left unfinished stores nothing.
+    t.keys("a", &["R"]);
+    t.wait_for("a", &["action>"]);
+    t.tmux(&["send-keys", "-t", "t:a", "-l", &plan[0]]);
+    t.keys("a", &["Enter"]);
+    t.wait_for("a", &["step 1:"]);
+    t.keys("a", &["C-c"]);
+    t.wait_for("a", &["exit=0"]);
+    home.wait_log("stored nav/basic instance 2 played by alice");
+
+    let report = |extra: &[&str]| {
+        let out = Command::new(BIN)
+            .args(["report", "--db", &db.display().to_string()])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let pooled = report(&[]);
+    let row = pooled
+        .lines()
+        .find(|l| l.starts_with("| human |"))
+        .unwrap_or_else(|| panic!("no human row:\n{pooled}"));
+    assert!(row.contains("100"), "one game, won: {row}");
+    let split = report(&["--by-player"]);
+    assert!(
+        split.lines().any(|l| l.starts_with("| human: alice |")),
+        "{split}"
+    );
+    // Exactly one row stored: the unfinished game is not there.
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    let n: i64 = conn
+        .query_row(
+            "SELECT COUNT(*) FROM episodes WHERE player = 'alice'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(n, 1);
+}
