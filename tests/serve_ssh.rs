@@ -14,7 +14,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_infoseeker");
+/// The binary under test; `INFOSEEKER_TEST_BIN` points elsewhere when a shared target
+/// directory's `debug/infoseeker` may belong to another checkout.
+fn bin() -> String {
+    std::env::var("INFOSEEKER_TEST_BIN")
+        .unwrap_or_else(|_| env!("CARGO_BIN_EXE_infoseeker").to_string())
+}
 
 fn tools_missing() -> Option<String> {
     for (tool, arg) in [("ssh", "-V"), ("ssh-keygen", "-?"), ("tmux", "-V")] {
@@ -115,7 +120,7 @@ impl Home {
 
     /// Starts the server in the background and waits until it listens.
     fn serve(&self, extra: &[&str]) -> Served {
-        let mut cmd = Command::new(BIN);
+        let mut cmd = Command::new(bin());
         cmd.args(self.serve_args(extra))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -492,7 +497,8 @@ fn a_watcher_follows_the_presenter() {
         "main",
         &format!(
             "env HOME={h} XDG_CONFIG_HOME={h}/config XDG_DATA_HOME={h}/data TERM=xterm-256color \
-             LANG=C.UTF-8 {BIN} {}",
+             LANG=C.UTF-8 {} {}",
+            bin(),
             args.join(" ")
         ),
     );
@@ -570,7 +576,7 @@ fn a_game_played_by_hand_over_ssh_is_in_the_report() {
     home.wait_log("stored nav/basic instance 2 played by alice");
 
     let report = |extra: &[&str]| {
-        let out = Command::new(BIN)
+        let out = Command::new(bin())
             .args(["report", "--db", &db.display().to_string()])
             .args(extra)
             .output()
