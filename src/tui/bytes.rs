@@ -19,8 +19,8 @@ pub struct ByteInput {
     paste: Option<Vec<u8>>,
 }
 
-fn key(code: KeyCode, modifiers: KeyModifiers) -> AppEvent {
-    AppEvent::Key(KeyEvent::new(code, modifiers))
+fn key(code: KeyCode, modifiers: KeyModifiers) -> KeyEvent {
+    KeyEvent::new(code, modifiers)
 }
 
 /// The modifiers of xterm's `1;m` parameter: m - 1 is a bit set of shift, alt, ctrl.
@@ -40,7 +40,7 @@ fn modifiers_of(param: u32) -> KeyModifiers {
 }
 
 /// One byte that is not part of a sequence.
-fn single(b: u8) -> Option<AppEvent> {
+fn single(b: u8) -> Option<KeyEvent> {
     let none = KeyModifiers::NONE;
     Some(match b {
         b'\r' | b'\n' => key(KeyCode::Enter, none),
@@ -54,7 +54,7 @@ fn single(b: u8) -> Option<AppEvent> {
 }
 
 /// The key of a CSI sequence's final byte and parameters.
-fn csi(params: &[u8], fin: u8) -> Option<AppEvent> {
+fn csi(params: &[u8], fin: u8) -> Option<KeyEvent> {
     let text = std::str::from_utf8(params).ok()?;
     let nums: Vec<u32> = text.split(';').map(|p| p.parse().unwrap_or(1)).collect();
     let mods = nums
@@ -91,7 +91,7 @@ fn csi(params: &[u8], fin: u8) -> Option<AppEvent> {
 }
 
 /// The key of an SS3 sequence (`ESC O x`: arrows in application mode, F1 to F4).
-fn ss3(b: u8) -> Option<AppEvent> {
+fn ss3(b: u8) -> Option<KeyEvent> {
     let code = match b {
         b'A' => KeyCode::Up,
         b'B' => KeyCode::Down,
@@ -111,8 +111,8 @@ fn ss3(b: u8) -> Option<AppEvent> {
 
 /// What the front of `buf` holds.
 enum Parsed {
-    /// An event (or nothing, for a sequence that means nothing here) and its length.
-    Done(Option<AppEvent>, usize),
+    /// A key (or nothing, for a sequence that means nothing here) and its length.
+    Done(Option<KeyEvent>, usize),
     /// The start of a paste: its marker's length.
     PasteStart(usize),
     /// Too short to tell: wait for more bytes.
@@ -154,11 +154,11 @@ fn parse_one(buf: &[u8], more_may_follow: bool) -> Parsed {
             _ => {
                 // Escape then a key: that key with Alt.
                 match parse_one(&buf[1..], more_may_follow) {
-                    Parsed::Done(Some(AppEvent::Key(mut k)), n) => {
+                    Parsed::Done(Some(mut k), n) => {
                         k.modifiers |= KeyModifiers::ALT;
-                        Parsed::Done(Some(AppEvent::Key(k)), n + 1)
+                        Parsed::Done(Some(k), n + 1)
                     }
-                    Parsed::Done(ev, n) => Parsed::Done(ev, n + 1),
+                    Parsed::Done(None, n) => Parsed::Done(None, n + 1),
                     other => other,
                 }
             }
@@ -237,7 +237,7 @@ impl ByteInput {
             }
             match parse_one(&buf[at..], true) {
                 Parsed::Done(ev, n) => {
-                    out.extend(ev);
+                    out.extend(ev.map(AppEvent::Key));
                     at += n.max(1);
                 }
                 Parsed::PasteStart(n) => {
