@@ -606,3 +606,54 @@ fn a_game_played_by_hand_over_ssh_is_in_the_report() {
         .unwrap();
     assert_eq!(n, 1);
 }
+
+#[test]
+fn limits_a_full_classroom_an_idle_session_and_an_open_network_address() {
+    if !prereq::available(tools_missing()) {
+        return;
+    }
+    let home = Home::new();
+    let _server = home.serve(&["--max-sessions", "1", "--idle-timeout", "3s"]);
+    let start = || {
+        Command::new("ssh")
+            .args(home.ssh_args("alice", &["-tt", "alice@127.0.0.1"]))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let mut first = start();
+    // The client's input stays open (its end would end the session).
+    let _keyboard = first.stdin.take();
+    home.wait_log("(1 active)");
+    // The next one is told the classroom is full, in one line, with status 1.
+    let second = start().wait_with_output().unwrap();
+    assert_eq!(second.status.code(), Some(1), "{second:?}");
+    let text = String::from_utf8_lossy(&second.stdout);
+    assert!(
+        text.contains("the classroom is full (1 sessions)"),
+        "{text}"
+    );
+    // The first ends by itself after its idle time, with status 0.
+    let out = first.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("ended after its idle time"),
+        "{out:?}"
+    );
+    home.wait_log("session ended (0 active)");
+
+    // Beyond loopback, no authentication is refused before anything listens.
+    let mut cmd = Command::new(bin());
+    cmd.args(["serve", "--listen", "0.0.0.0:0", "--open", "--host-key"])
+        .arg(home.path("host_key"));
+    home.env(&mut cmd);
+    let out = cmd.output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("refusing to listen on 0.0.0.0:0 without authentication"),
+        "{err}"
+    );
+}
