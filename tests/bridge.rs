@@ -439,7 +439,7 @@ fn bridged_tasks_on_the_command_line() {
     );
 
     let out = cli(&file, &["list", "agents"]);
-    assert!(String::from_utf8_lossy(&out.stdout).contains("every agent but bayes"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("built-in tasks only"));
 
     let out = cli(
         &file,

@@ -91,7 +91,10 @@ impl AgentKind {
             }
             AgentKind::Vanilla => "plans, executes, replans from the last attempt's history",
             AgentKind::Icl => "the vanilla planner shown successful seeking demonstrations",
-            AgentKind::Bayes => "the reference: explicit Bayesian belief, no model",
+            AgentKind::Bayes => {
+                "the reference: explicit Bayesian belief, no model (built-in tasks only: a \
+                 bridged task has no hypotheses, nor an ideal observer)"
+            }
             AgentKind::Human => "you type the actions",
             AgentKind::Scripted => "plays a fixed list of actions",
         }

@@ -33,10 +33,6 @@ pub fn run(args: ListArgs) -> anyhow::Result<ExitCode> {
             for a in crate::agent::AgentKind::ALL {
                 println!("{:<15} {}", a.as_str(), a.describe());
             }
-            println!(
-                "(bridged tasks: every agent but bayes, which needs the hypotheses only the \
-                 built-in tasks have; the ideal observer is absent there too)"
-            );
         }
         Listing::Models => return super::list_models::run(args.check),
     }
