@@ -110,14 +110,17 @@ fn damaged_store_files_open_or_fail_cleanly() {
     });
 }
 
-/// The real store as version 1 wrote it: no `success_phase` column.
+/// The real store as version 1 wrote it: without the columns later versions added
+/// (`success_phase` in version 2, `player` in version 3).
 fn version_1_store(dir: &Path, real: &[u8]) -> Vec<u8> {
     let path = dir.join("v1.sqlite");
     std::fs::write(&path, real).unwrap();
     {
         let conn = rusqlite::Connection::open(&path).unwrap();
         conn.execute_batch(
-            "ALTER TABLE episodes DROP COLUMN success_phase; PRAGMA user_version = 1;",
+            "ALTER TABLE episodes DROP COLUMN success_phase;
+             ALTER TABLE episodes DROP COLUMN player;
+             PRAGMA user_version = 1;",
         )
         .unwrap();
     }
