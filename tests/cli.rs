@@ -1354,3 +1354,62 @@ fn reference_prints_the_readmes_table_with_a_row_per_configuration() {
         assert_eq!(cells[5], prior, "{row}");
     }
 }
+
+/// Terminal control sequences in an action (a model's text is such an action) reach neither
+/// `run`'s transcript nor `env`'s answers: an OSC 52 clipboard write and a colour change are
+/// dropped before the text is printed.
+#[test]
+fn control_sequences_in_actions_never_reach_the_terminal() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let hostile = "\u{1b}]52;c;aGVsbG8=\u{7}";
+    let mut c = cmd(home.path());
+    c.args([
+        "run",
+        "--task",
+        "arm/basic",
+        "--agent",
+        "scripted",
+        "--script",
+    ])
+    .arg(format!("Move 2.0 0.0; {hostile}; Check"));
+    let stdout = run_ok(&mut c);
+    assert!(stdout.contains("Invalid action"), "{stdout}");
+    assert!(
+        !stdout.contains('\u{1b}') && !stdout.contains('\u{7}'),
+        "{stdout:?}"
+    );
+
+    let mut env = cmd(home.path());
+    env.args(["env", "arm/perturbed", "--instance", "0"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let mut child = env.spawn().expect("env starts");
+    {
+        use std::io::Write;
+        let mut stdin = child.stdin.take().expect("stdin");
+        writeln!(stdin, "\u{1b}[31mMove 1 1{hostile}").expect("write");
+    }
+    let out = child.wait_with_output().expect("env ends");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("Invalid action"), "{stdout}");
+    assert!(
+        !stdout.contains('\u{1b}') && !stdout.contains('\u{7}'),
+        "{stdout:?}"
+    );
+}
+
+/// The playground's options are taken at the top level too: the task is parsed (and an
+/// unknown one named) instead of the option being refused as an unexpected argument.
+#[test]
+fn the_playgrounds_options_are_taken_without_the_play_subcommand() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let out = cmd(home.path())
+        .args(["--task", "nosuch/task"])
+        .stdin(Stdio::null())
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("unknown task 'nosuch/task'"), "{stderr}");
+    assert!(!stderr.contains("unexpected argument"), "{stderr}");
+}
