@@ -117,16 +117,7 @@ fn lookup(env: &[(String, String)], k: &str) -> Option<String> {
 
 /// The models a remote session may pick, for its model picker.
 fn offered_entries(shared: &Shared) -> Vec<ModelEntry> {
-    let mut out = vec![
-        ModelEntry {
-            spec: "none".to_string(),
-            detail: "no model (bayes, human and scripted agents)".to_string(),
-        },
-        ModelEntry {
-            spec: "human".to_string(),
-            detail: "you answer each prompt in place of the model".to_string(),
-        },
-    ];
+    let mut out = crate::tui::pickers::always_models();
     out.extend(shared.models.offered().iter().map(|m| ModelEntry {
         spec: m.clone(),
         detail: "offered by this server (shared by every session)".to_string(),

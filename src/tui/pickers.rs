@@ -125,9 +125,9 @@ impl Picker {
     }
 }
 
-/// The models that need no search: always there, or configured by a key in the environment.
-pub fn configured_models(env: &dyn Fn(&str) -> Option<String>) -> Vec<ModelEntry> {
-    let mut out = vec![
+/// The two model rows every picker has, local or remote: no model, and a person answering.
+pub fn always_models() -> Vec<ModelEntry> {
+    vec![
         ModelEntry {
             spec: "none".to_string(),
             detail: "no model (bayes, human and scripted agents)".to_string(),
@@ -136,11 +136,16 @@ pub fn configured_models(env: &dyn Fn(&str) -> Option<String>) -> Vec<ModelEntry
             spec: "human".to_string(),
             detail: "you answer each prompt in place of the model".to_string(),
         },
-        ModelEntry {
-            spec: "local".to_string(),
-            detail: "the embedded model (no network)".to_string(),
-        },
-    ];
+    ]
+}
+
+/// The models that need no search: always there, or configured by a key in the environment.
+pub fn configured_models(env: &dyn Fn(&str) -> Option<String>) -> Vec<ModelEntry> {
+    let mut out = always_models();
+    out.push(ModelEntry {
+        spec: "local".to_string(),
+        detail: "the embedded model (no network)".to_string(),
+    });
     if env("OPENAI_API_KEY").is_some_and(|k| !k.is_empty()) {
         out.push(ModelEntry {
             spec: "openai:gpt-4o-mini".to_string(),
