@@ -62,6 +62,22 @@ fn run_ok(c: &mut Command) -> String {
     String::from_utf8(out.stdout).expect("utf-8 output")
 }
 
+/// The embedded model's installed file, or `None` after the prerequisite check said why it is
+/// missing (under CI a missing file fails the test there).
+fn installed_model() -> Option<PathBuf> {
+    let real = infoseeker::llm::local::default_model_path()
+        .ok()
+        .filter(|p| p.is_file());
+    let missing = real
+        .is_none()
+        .then(|| "the embedded model is not installed (run `infoseeker model fetch`)".to_string());
+    if prereq::available(missing) {
+        real
+    } else {
+        None
+    }
+}
+
 fn write_answers(dir: &Path, name: &str, answers: &[String]) -> PathBuf {
     let p = dir.join(format!("{name}.json"));
     std::fs::write(&p, serde_json::to_string(answers).expect("json")).expect("write answers");
@@ -890,16 +906,9 @@ fn list_models_check_says_whether_the_embedded_model_is_fetched_and_its_hash_che
         )]
     );
     // The real file: fetched, its hash checks, and it answers.
-    let real = infoseeker::llm::local::default_model_path()
-        .ok()
-        .filter(|p| p.is_file());
-    let missing = real
-        .is_none()
-        .then(|| "the embedded model is not installed (run `infoseeker model fetch`)".to_string());
-    if !prereq::available(missing) {
+    let Some(real) = installed_model() else {
         return;
-    }
-    let real = real.expect("checked above");
+    };
     let rows = local_rows(&list(&real));
     assert_eq!(
         rows[0],
@@ -1296,16 +1305,9 @@ fn model_fetch_from_a_file_checks_its_sha256_before_installing_it() {
     );
     assert!(!dest.exists(), "a wrong file is never installed");
     // The real file installs, and a second fetch keeps it.
-    let real = infoseeker::llm::local::default_model_path()
-        .ok()
-        .filter(|p| p.is_file());
-    let missing = real
-        .is_none()
-        .then(|| "the embedded model is not installed (run `infoseeker model fetch`)".to_string());
-    if !prereq::available(missing) {
+    let Some(real) = installed_model() else {
         return;
-    }
-    let real = real.expect("checked above");
+    };
     for _ in 0..2 {
         let stdout = run_ok(
             cmd(home.path())
