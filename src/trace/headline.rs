@@ -2,7 +2,7 @@
 //! trajectory and the replay's error messages say an event the same way, with outside text
 //! made inert and flattened to one line.
 
-use super::{Event, StopReason};
+use super::{Event, NoteKind, StopReason};
 use crate::text::sanitize;
 
 /// The marks a headline uses; the playground picks ASCII where Unicode cannot be drawn.
@@ -117,6 +117,13 @@ pub fn headline(e: &Event, m: Marks) -> String {
             observation,
             ..
         } => format!("{action} {} {observation}", m.arrow),
+        // A bridge's recorded state holds its hidden truth: the Environment pane draws it (the
+        // truth behind the reveal key), no headline prints it.
+        Event::Note {
+            phase,
+            kind: NoteKind::EnvState,
+            ..
+        } => format!("{} {} recorded", phase.as_str(), NoteKind::EnvState.label()),
         Event::Note {
             phase, kind, text, ..
         } if kind.label() == phase.as_str() => format!("{}: {text}", kind.label()),

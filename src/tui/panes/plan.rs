@@ -75,7 +75,7 @@ pub fn lines(app: &App) -> Vec<Line<'static>> {
                 attempt,
                 kind,
                 text,
-            } if is_acting(*phase) && *kind != NoteKind::Plan => {
+            } if is_acting(*phase) && !matches!(kind, NoteKind::Plan | NoteKind::EnvState) => {
                 if heading != Some(*attempt) {
                     heading = Some(*attempt);
                     out.push(attempt_heading(app, *attempt));
