@@ -158,6 +158,18 @@ pub fn headline(e: &Event, m: Marks) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_bridges_recorded_state_is_not_printed() {
+        let e = Event::Note {
+            phase: crate::trace::Phase::Plan,
+            attempt: 0,
+            kind: NoteKind::EnvState,
+            text: r#"{"view":"a room","truth":"walkthrough: go north"}"#.to_string(),
+        };
+        let line = headline(&e, Marks::UNICODE);
+        assert_eq!(line, "plan environment state recorded");
+    }
     use crate::trace::Phase;
 
     #[test]
