@@ -29,8 +29,8 @@ ROWS = [
     ("decode_tps_2k", "decode after 2,000 tokens (tok/s)", False),
     ("ttft_cold_ms", "first token, 2,000-token prompt, cold (ms)", True),
     ("ttft_prefix_ms", "first token, same prompt after a call sharing all but 50 (ms)", True),
-    ("batch1_tps", "one sequence, 44-token prompt + decode (tok/s)", False),
-    ("batch4_tps", "four sequences at once, aggregate (tok/s)", False),
+    ("batch1_tps", "decode, one sequence after 44 tokens (tok/s)", False),
+    ("batch4_tps", "decode, four sequences at once, aggregate (tok/s)", False),
 ]
 
 

@@ -6,7 +6,8 @@ object with the same keys.
     python3 benches/llama_cpp_speed.py --model FILE --prompts prompts.json [--threads 2] [--runs 3]
 
 llama-cpp-python decodes one sequence at a time (its server serves one request at a time per
-model), so `batch4_tps` here is four sequences one after another.
+model), so `batch4_tps` here is four sequences decoded one after another (decoding time only,
+as in `llm_speed`).
 """
 
 import argparse
@@ -69,13 +70,14 @@ def main():
         run(p["prefix"], 1)
         ms, _ = run(p["longest"], 1, cold=False)
         f["ttft_prefix_ms"].append(ms)
-        t0 = time.perf_counter()
-        run(p["batch"][0], gen)
-        f["batch1_tps"].append(gen / (time.perf_counter() - t0))
-        t0 = time.perf_counter()
+        _, r = run(p["batch"][0], gen)
+        f["batch1_tps"].append(r)
+        # Decoding time only, as `llm_speed` measures it: the four one after another.
+        spent = 0.0
         for ids in p["batch"]:
-            run(ids, gen)
-        f["batch4_tps"].append(len(p["batch"]) * gen / (time.perf_counter() - t0))
+            _, r = run(ids, gen)
+            spent += (gen - 1) / r
+        f["batch4_tps"].append(len(p["batch"]) * (gen - 1) / spent)
     out = {"engine": "llama.cpp", "threads": args.threads, "runs": max(1, args.runs),
            "gen_tokens": gen, "load_s": round(load_s, 2)}
     out.update({k: round(statistics.median(v), 1) for k, v in f.items()})

@@ -1,6 +1,7 @@
 //! Speed benchmark of the embedded model at fixed token counts: prompt reading (222 and 2,000
 //! tokens), decoding after 44, 808 and 2,000 tokens, time to first token cold and after a call
-//! sharing the prompt's prefix, and the aggregate decode rate of 4 concurrent sequences.
+//! sharing the prompt's prefix, and the aggregate decode rate of 4 concurrent sequences (their
+//! prompts read beforehand) beside one sequence's.
 //!
 //! `cargo run --release --bin llm_speed -- [--json] [--model PATH] [--threads N] [--runs N]
 //! [--gen-tokens N] [--write-prompts FILE]`; `benches/llama_cpp_speed.py` measures llama.cpp on
@@ -142,13 +143,26 @@ fn measure(llm: &LocalLlm, p: &Prompts, decoded: usize, f: &mut Figures) -> anyh
         g.reused_tokens
     );
     f.ttft_prefix_ms.push(g.prompt_ms);
-    // One sequence, then four at once, each from an empty cache.
+    // Decoding alone, one sequence, then four at once: each prompt is read first by a call of
+    // one token, so the timed calls read one new token each and the time is the decoding's.
     llm.clear_cache();
+    for prompt in &p.batch {
+        run(llm, prompt.clone(), 1)?;
+    }
     let t = Instant::now();
     let g = run(llm, p.batch[0].clone(), decoded)?;
     f.batch1_tps
         .push(g.output_tokens as f64 / t.elapsed().as_secs_f64());
+    anyhow::ensure!(
+        g.reused_tokens == SHORT - 1,
+        "the batch's first call reused {} tokens",
+        g.reused_tokens
+    );
+    // The timed call used up its warm cache: all four are warmed again.
     llm.clear_cache();
+    for prompt in &p.batch {
+        run(llm, prompt.clone(), 1)?;
+    }
     let t = Instant::now();
     let outs = std::thread::scope(|s| {
         let handles: Vec<_> = p
@@ -246,7 +260,7 @@ fn main() -> anyhow::Result<()> {
         r["ttft_cold_ms"], r["ttft_prefix_ms"]
     );
     println!(
-        "{BATCH} sequences at once: {} tokens/s together; one alone: {} tokens/s (prompts of {SHORT} tokens included)",
+        "decoding {BATCH} sequences at once: {} tokens/s together; one alone: {} tokens/s (after prompts of {SHORT} tokens, read beforehand)",
         r["batch4_tps"], r["batch1_tps"]
     );
     Ok(())

@@ -18,8 +18,11 @@ impl KeptCaches {
         }
     }
 
-    /// Takes out the cache that shares the longest prefix with `prompt`, cut to that prefix
-    /// (at most `limit` tokens), and the prefix's length; `None` when no cache shares a token.
+    /// The cache that shares the longest prefix with `prompt`, cut to that prefix (at most
+    /// `limit` tokens), and the prefix's length; `None` when no cache shares a token. A cache
+    /// wholly inside the prefix is taken out (its sequence goes on); one that holds more is
+    /// copied up to the prefix and stays, so a call sharing only the start of another
+    /// sequence's tokens (a common system prompt) never cuts that sequence's cache short.
     pub fn take(&mut self, prompt: &[u32], limit: usize) -> Option<(KvCache, usize)> {
         let (best, shared) = self
             .caches
@@ -31,17 +34,21 @@ impl KeptCaches {
         if shared == 0 {
             return None;
         }
-        let mut cache = self.caches.remove(best);
-        cache.truncate(shared);
-        Some((cache, shared))
+        if shared == self.caches[best].len() {
+            return Some((self.caches.remove(best), shared));
+        }
+        Some((self.caches[best].prefix(shared), shared))
     }
 
-    /// Keeps a finished sequence's cache as the most recent, dropping the oldest while the
-    /// positions held exceed the budget (a cache larger than the budget is not kept).
+    /// Keeps a finished sequence's cache as the most recent, dropping the kept caches whose
+    /// tokens it begins with (it holds all they hold), then the oldest while the positions
+    /// held exceed the budget (a cache larger than the budget is not kept).
     pub fn put(&mut self, cache: KvCache) {
         if cache.is_empty() {
             return;
         }
+        self.caches
+            .retain(|c| cache.shared_prefix(c.tokens()) < c.len());
         self.caches.push(cache);
         while self.positions() > self.budget {
             self.caches.remove(0);
@@ -86,7 +93,18 @@ mod tests {
         assert_eq!(n, 3);
         assert_eq!(c.tokens(), &[1, 2, 3]);
         assert_eq!(c.len(), 3);
-        assert_eq!(kept.len(), 2, "the taken cache left the pool");
+        assert_eq!(
+            kept.len(),
+            3,
+            "a cache holding more than the prefix stays, whole"
+        );
+        let (c, n) = kept.take(&[1, 2, 3, 4, 5], 4).expect("a shared prefix");
+        assert_eq!((n, c.len()), (4, 4));
+        assert_eq!(
+            kept.len(),
+            2,
+            "a cache wholly inside the prefix is taken out"
+        );
         assert!(kept.take(&[5], 1).is_none(), "nothing shares a first token");
         // The limit keeps at least one token to read.
         let (_, n) = kept.take(&[7, 7], 1).expect("shared");
@@ -107,5 +125,15 @@ mod tests {
         assert!(kept.is_empty(), "a cache over the budget is not kept");
         kept.put(cache(&[]));
         assert!(kept.is_empty());
+    }
+
+    #[test]
+    fn a_cache_that_holds_another_replaces_it() {
+        let mut kept = KeptCaches::new(100);
+        kept.put(cache(&[1, 2]));
+        kept.put(cache(&[1, 3]));
+        kept.put(cache(&[1, 2, 3]));
+        assert_eq!(kept.len(), 2, "[1, 2] is inside [1, 2, 3]; [1, 3] is not");
+        assert_eq!(kept.positions(), 5);
     }
 }

@@ -213,6 +213,22 @@ impl KvCache {
         }
     }
 
+    /// A copy of the first `len` positions.
+    pub fn prefix(&self, len: usize) -> KvCache {
+        let len = len.min(self.tokens.len());
+        let cut = |runs: &[Vec<f16>]| -> Vec<Vec<f16>> {
+            runs.iter()
+                .map(|r| r[..len * self.head_dim].to_vec())
+                .collect()
+        };
+        KvCache {
+            k: cut(&self.k),
+            v: cut(&self.v),
+            head_dim: self.head_dim,
+            tokens: self.tokens[..len].to_vec(),
+        }
+    }
+
     /// The tokens held.
     pub fn tokens(&self) -> &[u32] {
         &self.tokens
@@ -570,9 +586,9 @@ fn matmul(w: &QMatrix, a: &QActs, out: &mut Vec<f32>) {
     by_row
         .par_chunks_mut(per_task * t)
         .enumerate()
-        .for_each_init(Vec::new, |scratch, (task, o)| {
+        .for_each(|(task, o)| {
             for (i, ys) in o.chunks_exact_mut(t).enumerate() {
-                dot_rows(w, task * per_task + i, a, ys, scratch);
+                dot_rows(w, task * per_task + i, a, ys);
             }
         });
     for (r, ys) in by_row.chunks_exact(t).enumerate() {

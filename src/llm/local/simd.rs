@@ -42,22 +42,27 @@ pub fn dot_row(w: &QMatrix, r: usize, a: &QActs, t: usize) -> f32 {
 }
 
 /// Row `r` of `w` times every row of `a`, into `out[..a.rows]`; the same values as
-/// [`dot_row`] for each row, with the weights widened once (`scratch` keeps the buffer).
-pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32], scratch: &mut Vec<u8>) {
+/// [`dot_row`] for each row. Q4_1 weights are widened once for four activation rows at a
+/// time and multiplied with all four while in registers.
+pub fn dot_rows(w: &QMatrix, r: usize, a: &QActs, out: &mut [f32]) {
     let n = w.row_blocks();
     let wb = r * n;
     #[cfg(target_arch = "x86_64")]
     if has_avx2() && w.kind == Kind::Q4_1 {
-        // SAFETY: the CPU has AVX2, FMA and F16C (checked just above), all these functions need.
-        unsafe {
-            avx2::unpack_q4_1(w, wb, n, scratch);
-            for (t, y) in out.iter_mut().enumerate().take(a.rows) {
-                *y = avx2::dot_q4_1_unpacked(scratch, w, wb, a, t * a.row_blocks(), n);
-            }
+        let stride = a.row_blocks();
+        let mut t = 0;
+        while t + 4 <= a.rows {
+            let starts = [t, t + 1, t + 2, t + 3].map(|t| t * stride);
+            // SAFETY: the CPU has AVX2, FMA and F16C (checked just above), all it needs.
+            let four = unsafe { avx2::dot_q4_1_x4(w, wb, a, starts, n) };
+            out[t..t + 4].copy_from_slice(&four);
+            t += 4;
+        }
+        for (t, y) in out.iter_mut().enumerate().take(a.rows).skip(t) {
+            *y = dot_row(w, r, a, t);
         }
         return;
     }
-    let _ = scratch;
     for (t, y) in out.iter_mut().enumerate().take(a.rows) {
         *y = dot_row(w, r, a, t);
     }
@@ -183,36 +188,72 @@ mod avx2 {
         q4_1_core(|b| nibbles(load(b)), w, wb, a, ab, n)
     }
 
-    /// The same product from a row widened once by [`unpack_q4_1`] (for many activation
-    /// rows); bit for bit the same result as [`dot_q4_1`].
+    /// Row blocks `wb..wb+n` of `w` times four activation rows (their first blocks `abs`):
+    /// each row goes through the operations of [`dot_q4_1`] in the same order, so each result
+    /// is bit for bit that of [`dot_q4_1`]; the weights are widened once for the four. Plain
+    /// loops, no closures: a closure would not carry this function's target features, and its
+    /// intrinsics would not be inlined.
     #[target_feature(enable = "avx2,fma,f16c")]
-    pub fn dot_q4_1_unpacked(
-        unpacked: &[u8],
-        w: &QMatrix,
-        wb: usize,
-        a: &QActs,
-        ab: usize,
-        n: usize,
-    ) -> f32 {
-        let u = &unpacked[..n * BLOCK];
-        // SAFETY: `u` holds `n` blocks of 32 bytes and `b < n`.
-        let load = |b: usize| unsafe { _mm256_loadu_si256(u.as_ptr().add(b * BLOCK).cast()) };
-        q4_1_core(load, w, wb, a, ab, n)
-    }
-
-    /// Widens the nibbles of blocks `wb..wb+n` of `w` to one byte each, 32 per block.
-    #[target_feature(enable = "avx2,fma,f16c")]
-    pub fn unpack_q4_1(w: &QMatrix, wb: usize, n: usize, out: &mut Vec<u8>) {
+    pub fn dot_q4_1_x4(w: &QMatrix, wb: usize, a: &QActs, abs: [usize; 4], n: usize) -> [f32; 4] {
         let wq = &w.qs[wb * BLOCK / 2..(wb + n) * BLOCK / 2];
-        out.clear();
-        out.resize(n * BLOCK, 0);
-        for (src, dst) in wq.chunks_exact(BLOCK / 2).zip(out.chunks_exact_mut(BLOCK)) {
-            // SAFETY: `src` is 16 bytes and `dst` 32, what the load and the store touch.
-            unsafe {
-                let v = nibbles(_mm_loadu_si128(src.as_ptr().cast()));
-                _mm256_storeu_si256(dst.as_mut_ptr().cast(), v);
+        let (wd, wm) = (&w.d[wb..wb + n], &w.m[wb..wb + n]);
+        let mut aq: [&[i8]; 4] = [&[]; 4];
+        let mut ad: [&[f32]; 4] = [&[]; 4];
+        let mut as_: [&[f32]; 4] = [&[]; 4];
+        for m in 0..4 {
+            let ab = abs[m];
+            aq[m] = &a.qs[ab * BLOCK..(ab + n) * BLOCK];
+            ad[m] = &a.d[ab..ab + n];
+            as_[m] = &a.s[ab..ab + n];
+        }
+        let mut acc = [_mm256_setzero_ps(); 4];
+        let mut offsets = [_mm256_setzero_ps(); 4];
+        let mut wv = [_mm256_setzero_si256(); 8];
+        let mut p = [_mm256_setzero_si256(); 8];
+        let groups = n / 8;
+        for g in 0..groups {
+            let b0 = g * 8;
+            for (k, v) in wv.iter_mut().enumerate() {
+                // SAFETY: `wq` holds `n` blocks of 16 bytes and `b0 + k < n`.
+                *v = nibbles(unsafe { _mm_loadu_si128(wq.as_ptr().add((b0 + k) * 16).cast()) });
+            }
+            let (dw, mw) = (halves(wd, b0), halves(wm, b0));
+            for m in 0..4 {
+                for k in 0..8 {
+                    // SAFETY: `aq[m]` holds `n` blocks of 32 bytes and `b0 + k < n`.
+                    let av =
+                        unsafe { _mm256_loadu_si256(aq[m].as_ptr().add((b0 + k) * BLOCK).cast()) };
+                    p[k] = products(wv[k], av);
+                }
+                let sums = _mm256_cvtepi32_ps(block_sums(p));
+                // SAFETY: `ad[m]` and `as_[m]` hold `n` floats and `b0 + 8 <= n`.
+                let (da, sa) = unsafe {
+                    (
+                        _mm256_loadu_ps(ad[m].as_ptr().add(b0)),
+                        _mm256_loadu_ps(as_[m].as_ptr().add(b0)),
+                    )
+                };
+                acc[m] = _mm256_fmadd_ps(sums, _mm256_mul_ps(dw, da), acc[m]);
+                offsets[m] = _mm256_fmadd_ps(mw, sa, offsets[m]);
             }
         }
+        let mut out = [0f32; 4];
+        for m in 0..4 {
+            let mut rest = 0f32;
+            for b in groups * 8..n {
+                // SAFETY: block `b < n` of `wq` (16 bytes) and of `aq[m]` (32 bytes).
+                let (wv, av) = unsafe {
+                    (
+                        nibbles(_mm_loadu_si128(wq.as_ptr().add(b * 16).cast())),
+                        _mm256_loadu_si256(aq[m].as_ptr().add(b * BLOCK).cast()),
+                    )
+                };
+                let sums = _mm256_cvtepi32_ps(products(wv, av));
+                rest += hsum(sums) * wd[b].to_f32() * ad[m][b] + wm[b].to_f32() * as_[m][b];
+            }
+            out[m] = hsum(_mm256_add_ps(acc[m], offsets[m])) + rest;
+        }
+        out
     }
 
     /// The Q4_1 product given the widened weights of each block (`wv(b)`, `b < n`). Eight
@@ -487,23 +528,29 @@ mod tests {
 
     #[test]
     fn dispatch_agrees_with_the_portable_products() {
-        let (rows, cols) = (5, 576);
+        // 584 columns: groups of eight blocks and a rest of two; six activation rows: one
+        // group of four and two alone.
+        let (rows, cols, acts) = (5, 584, 6);
         let w4 = QMatrix::quantize_q4_1(rows, cols, &values(rows * cols, 3)).expect("q4");
         let w8 = q8_matrix(rows, cols);
         let mut a = QActs::default();
-        a.quantize(&values(2 * cols, 5), 2, cols);
+        a.quantize(&values(acts * cols, 5), acts, cols);
         let n = cols / BLOCK;
         for r in 0..rows {
-            for t in 0..2 {
+            let mut many = [0f32; 6];
+            dot_rows(&w4, r, &a, &mut many);
+            for t in 0..acts {
                 let fast4 = dot_row(&w4, r, &a, t);
                 let slow4 = quant::dot_q4_1(&w4, r * n, &a, t * n, n);
                 assert!(
                     (fast4 - slow4).abs() <= 1e-4 * (1.0 + slow4.abs()),
                     "{fast4} {slow4}"
                 );
-                let mut many = [0f32; 2];
-                dot_rows(&w4, r, &a, &mut many, &mut Vec::new());
-                assert_eq!(many[t], fast4, "one row at a time or many");
+                assert_eq!(
+                    many[t].to_bits(),
+                    fast4.to_bits(),
+                    "one row at a time or many"
+                );
                 let fast8 = dot_row(&w8, r, &a, t);
                 let slow8 = quant::dot_q8_0(&w8, r * n, &a, t * n, n);
                 assert!(
