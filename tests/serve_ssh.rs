@@ -1,317 +1,21 @@
 //! `infoseeker serve` against the real OpenSSH client on loopback: sessions in tmux windows
 //! (two at once, independent; a resize redraws at the new size; `q` gives the client's shell
 //! status 0), every refusal (a key not authorized, a shell command, port forwarding), a killed
-//! client's session counted out, a watcher following the presenter, and a game played by hand
-//! over SSH in `report --db`. Without ssh, ssh-keygen or tmux each test fails under `CI=true`
-//! and is skipped, saying why, elsewhere.
+//! client's session counted out, a watcher following the presenter (its steps and its
+//! overlays), and a game played by hand over SSH in `report --db`. Without ssh, ssh-keygen or
+//! tmux each test fails under `CI=true` and is skipped, saying why, elsewhere.
 
 #[path = "support/prereq.rs"]
 mod prereq;
 
+#[path = "support/classroom.rs"]
+mod classroom;
+
+use classroom::*;
 use std::io::Read;
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
-
-/// The binary under test; `INFOSEEKER_TEST_BIN` points elsewhere when a shared target
-/// directory's `debug/infoseeker` may belong to another checkout.
-fn bin() -> String {
-    std::env::var("INFOSEEKER_TEST_BIN")
-        .unwrap_or_else(|_| env!("CARGO_BIN_EXE_infoseeker").to_string())
-}
-
-fn tools_missing() -> Option<String> {
-    for (tool, arg) in [("ssh", "-V"), ("ssh-keygen", "-?"), ("tmux", "-V")] {
-        if let Err(e) = Command::new(tool).arg(arg).output() {
-            return Some(format!(
-                "{tool} is not installed ({e}; apt-get install openssh-client tmux)"
-            ));
-        }
-    }
-    None
-}
-
-/// Waits (bounded) until `f` gives something; panics with `what` and the last value seen.
-fn wait<T>(what: &str, mut f: impl FnMut() -> Result<T, String>) -> T {
-    let deadline = Instant::now() + Duration::from_secs(25);
-    loop {
-        match f() {
-            Ok(v) => return v,
-            Err(last) if Instant::now() > deadline => panic!("waited for {what}; last:\n{last}"),
-            Err(_) => std::thread::sleep(Duration::from_millis(100)),
-        }
-    }
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
-fn keygen(path: &Path) {
-    let ok = Command::new("ssh-keygen")
-        .args(["-q", "-t", "ed25519", "-N", "", "-C", "test", "-f"])
-        .arg(path)
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "ssh-keygen failed");
-}
-
-/// A private home with alice's key authorized and mallory's not.
-struct Home {
-    dir: tempfile::TempDir,
-    port: u16,
-}
-
-impl Home {
-    fn new() -> Home {
-        let dir = tempfile::tempdir().unwrap();
-        keygen(&dir.path().join("alice"));
-        keygen(&dir.path().join("mallory"));
-        let alice = std::fs::read_to_string(dir.path().join("alice.pub")).unwrap();
-        std::fs::write(dir.path().join("authorized_keys"), alice).unwrap();
-        Home {
-            dir,
-            port: free_port(),
-        }
-    }
-
-    fn path(&self, rel: &str) -> PathBuf {
-        self.dir.path().join(rel)
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(self.path("serve.log")).unwrap_or_default()
-    }
-
-    /// The server's command line (its own home, log file, authorized keys).
-    fn serve_args(&self, extra: &[&str]) -> Vec<String> {
-        let mut v: Vec<String> = [
-            "serve",
-            "--listen",
-            &format!("127.0.0.1:{}", self.port),
-            "--host-key",
-            &self.path("host_key").display().to_string(),
-            "--authorized-keys",
-            &self.path("authorized_keys").display().to_string(),
-            "--log",
-            &self.path("serve.log").display().to_string(),
-            "--task",
-            "nav/basic",
-            "--agent",
-            "bayes",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
-    }
-
-    fn env(&self, cmd: &mut Command) {
-        let h = self.dir.path();
-        cmd.env("HOME", h)
-            .env("XDG_CONFIG_HOME", h.join("config"))
-            .env("XDG_DATA_HOME", h.join("data"))
-            .env("XDG_CACHE_HOME", h.join("cache"));
-    }
-
-    /// Starts the server in the background and waits until it listens.
-    fn serve(&self, extra: &[&str]) -> Served {
-        let mut cmd = Command::new(bin());
-        cmd.args(self.serve_args(extra))
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped());
-        self.env(&mut cmd);
-        let child = cmd.spawn().unwrap();
-        let served = Served(child);
-        self.wait_listening();
-        served
-    }
-
-    fn wait_listening(&self) {
-        wait("the server to listen", || {
-            let log = self.log();
-            if log.contains("listening on") {
-                Ok(())
-            } else {
-                Err(log)
-            }
-        });
-    }
-
-    fn wait_log(&self, want: &str) -> String {
-        wait(&format!("{want:?} in the log"), || {
-            let log = self.log();
-            if log.contains(want) {
-                Ok(log)
-            } else {
-                Err(log)
-            }
-        })
-    }
-
-    /// The ssh client's arguments for `user` with `key` (no user config, no known hosts).
-    fn ssh_args(&self, key: &str, extra: &[&str]) -> Vec<String> {
-        let mut v: Vec<String> = vec![
-            "-F".into(),
-            "/dev/null".into(),
-            "-p".into(),
-            self.port.to_string(),
-            "-i".into(),
-            self.path(key).display().to_string(),
-            "-o".into(),
-            "StrictHostKeyChecking=no".into(),
-            "-o".into(),
-            "UserKnownHostsFile=/dev/null".into(),
-            "-o".into(),
-            "IdentitiesOnly=yes".into(),
-            "-o".into(),
-            "BatchMode=yes".into(),
-            "-o".into(),
-            "LogLevel=ERROR".into(),
-            "-o".into(),
-            "SendEnv=LANG".into(),
-        ];
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
-    }
-
-    /// The shell line that runs ssh in a tmux window and prints its exit status after.
-    fn ssh_line(&self, command: &str) -> String {
-        let args = self.ssh_args("alice", &["-tt", "alice@127.0.0.1"]);
-        let quoted = if command.is_empty() {
-            String::new()
-        } else {
-            format!(" '{command}'")
-        };
-        format!(
-            "env LANG=C.UTF-8 ssh {}{quoted}; echo \"exit=$?\"",
-            args.join(" ")
-        )
-    }
-}
-
-/// The background server, killed when the test ends.
-struct Served(Child);
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// A private tmux server with one window per client.
-struct Tmux {
-    socket: String,
-}
-
-impl Tmux {
-    fn start(name: &str) -> Tmux {
-        let t = Tmux {
-            socket: format!("infoseeker-serve-{name}-{}", std::process::id()),
-        };
-        t.tmux(&[
-            "new-session",
-            "-d",
-            "-s",
-            "t",
-            "-n",
-            "main",
-            "-x",
-            "80",
-            "-y",
-            "24",
-            "sh",
-        ]);
-        t
-    }
-
-    fn tmux(&self, args: &[&str]) -> String {
-        let out = Command::new("tmux")
-            .args(["-L", &self.socket, "-f", "/dev/null"])
-            .args(args)
-            .output()
-            .unwrap();
-        String::from_utf8_lossy(&out.stdout).into_owned()
-    }
-
-    fn window(&self, name: &str) {
-        self.tmux(&["new-window", "-d", "-t", "t", "-n", name, "sh"]);
-        self.resize(name, 80, 24);
-    }
-
-    fn resize(&self, name: &str, x: u16, y: u16) {
-        self.tmux(&[
-            "resize-window",
-            "-t",
-            &format!("t:{name}"),
-            "-x",
-            &x.to_string(),
-            "-y",
-            &y.to_string(),
-        ]);
-    }
-
-    fn run(&self, window: &str, line: &str) {
-        self.tmux(&["send-keys", "-t", &format!("t:{window}"), "-l", line]);
-        self.keys(window, &["Enter"]);
-    }
-
-    fn keys(&self, window: &str, keys: &[&str]) {
-        for k in keys {
-            self.tmux(&["send-keys", "-t", &format!("t:{window}"), k]);
-        }
-    }
-
-    fn screen(&self, window: &str) -> String {
-        self.tmux(&["capture-pane", "-p", "-t", &format!("t:{window}")])
-    }
-
-    fn wait_for(&self, window: &str, want: &[&str]) -> String {
-        wait(&format!("{want:?} in window {window}"), || {
-            let s = self.screen(window);
-            if want.iter().all(|w| s.contains(w)) {
-                Ok(s)
-            } else {
-                Err(s)
-            }
-        })
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        self.tmux(&["kill-server"]);
-    }
-}
-
-/// The `Trajectory · n/m` part of a screen's trajectory title.
-fn trajectory(screen: &str) -> String {
-    screen
-        .lines()
-        .find_map(|l| {
-            let at = l.find("Trajectory · ")?;
-            let rest = &l[at..];
-            let end = rest[("Trajectory · ").len()..]
-                .find(' ')
-                .map_or(rest.len(), |e| e + "Trajectory · ".len());
-            Some(rest[..end].to_string())
-        })
-        .unwrap_or_default()
-}
-
-fn widest(screen: &str) -> usize {
-    screen
-        .lines()
-        .map(|l| l.trim_end().chars().count())
-        .max()
-        .unwrap_or(0)
-}
+use std::process::{Command, Stdio};
+use std::time::Duration;
 
 #[test]
 fn two_sessions_are_independent_resize_redraws_and_q_exits_zero() {
@@ -527,6 +231,31 @@ fn a_watcher_follows_the_presenter() {
             Ok(())
         } else {
             Err(format!("{p}\n{s}"))
+        }
+    });
+
+    // What covers the presenter's panes covers the watcher's: help, then a picker.
+    t.keys("main", &["?"]);
+    t.wait_for("main", &["Keys (? closes)"]);
+    t.wait_for("w", &["Keys (? closes)"]);
+    t.keys("main", &["?"]);
+    wait("the watcher's help to close", || {
+        let s = t.screen("w");
+        if s.contains("Keys (? closes)") {
+            Err(s)
+        } else {
+            Ok(())
+        }
+    });
+    t.keys("main", &["T"]);
+    t.wait_for("w", &["Task (Enter picks)", "nav/perturbed"]);
+    t.keys("main", &["Escape"]);
+    wait("the watcher's picker to close", || {
+        let s = t.screen("w");
+        if s.contains("Task (Enter picks)") {
+            Err(s)
+        } else {
+            Ok(())
         }
     });
 

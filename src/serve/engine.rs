@@ -1,9 +1,12 @@
 //! The models a server offers its sessions: only those named at start, each built once and
-//! shared by every session (one copy of the embedded model's weights), with one queue in
-//! front of them. The queue is first-come first-served and every episode waits for its call
-//! before asking again, so sessions take turns.
+//! shared by every session (one copy of the embedded model's weights). The embedded model
+//! decodes concurrent calls together on its own thread, so its calls go straight in; every
+//! other model (a provider over HTTP) has a first-come first-served queue of its own, one call
+//! at a time, so a class cannot stampede a provider.
 
+use crate::llm::spec::ModelSpec;
 use crate::llm::{Llm, LlmError, Request, Response, TokenSink};
+use crate::store::cache::CacheMode;
 use async_trait::async_trait;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -13,7 +16,6 @@ use tokio::sync::Semaphore;
 pub struct SharedModels {
     offered: Vec<String>,
     built: Mutex<HashMap<String, Arc<dyn Llm>>>,
-    queue: Arc<Semaphore>,
 }
 
 impl std::fmt::Debug for SharedModels {
@@ -24,10 +26,10 @@ impl std::fmt::Debug for SharedModels {
     }
 }
 
-/// A shared model behind the server's queue.
+/// A shared model behind its queue.
 struct Queued {
     inner: Arc<dyn Llm>,
-    queue: Arc<Semaphore>,
+    queue: Semaphore,
 }
 
 #[async_trait]
@@ -41,12 +43,18 @@ impl Llm for Queued {
         request: &Request,
         sink: Option<&TokenSink>,
     ) -> Result<Response, LlmError> {
-        // Tokio's semaphore hands out permits in the order they were asked for. The permit is
-        // only dropped with the call (a cancelled call leaves the queue too); the semaphore is
-        // never closed, so the error arm is unreachable in practice and falls back to calling.
+        // Tokio's semaphore hands out permits in the order they were asked for, and an
+        // episode waits for its call before asking again, so sessions take turns. The permit
+        // is dropped with the call (a cancelled call leaves the queue too). The semaphore is
+        // never closed, so the error arm cannot happen; it would fall back to calling.
         let _turn = self.queue.acquire().await.ok();
         self.inner.complete(request, sink).await
     }
+}
+
+/// Whether calls to `spec` may run at once: the embedded engine batches them itself.
+pub fn batches_itself(spec: &str) -> bool {
+    matches!(ModelSpec::parse(spec), Ok(ModelSpec::Local))
 }
 
 impl SharedModels {
@@ -55,7 +63,6 @@ impl SharedModels {
         SharedModels {
             offered,
             built: Mutex::new(HashMap::new()),
-            queue: Arc::new(Semaphore::new(1)),
         }
     }
 
@@ -69,7 +76,8 @@ impl SharedModels {
     }
 
     /// The shared backend of `spec`; built here the first time (on a blocking thread: the
-    /// session's episode task calls this off its UI).
+    /// session's episode task calls this off its UI). No response cache is put in front: a
+    /// remote session writes no file on the server.
     pub fn get(&self, spec: &str) -> Result<Option<Arc<dyn Llm>>, String> {
         if !self.offered.iter().any(|o| o == spec) {
             return Err(format!(
@@ -89,13 +97,18 @@ impl SharedModels {
         }
         let opts = crate::llm::options::ModelOptions {
             model: Some(spec.to_string()),
+            cache: CacheMode::Off,
             ..Default::default()
         };
         let (llm, _notices) = opts.build_with_notices().map_err(|e| format!("{e:#}"))?;
-        let shared: Arc<dyn Llm> = Arc::new(Queued {
-            inner: llm,
-            queue: self.queue.clone(),
-        });
+        let shared: Arc<dyn Llm> = if batches_itself(spec) {
+            llm
+        } else {
+            Arc::new(Queued {
+                inner: llm,
+                queue: Semaphore::new(1),
+            })
+        };
         built.insert(spec.to_string(), shared.clone());
         Ok(Some(shared))
     }
@@ -112,5 +125,13 @@ mod tests {
         assert!(!m.offers("openai:gpt-4o"));
         let e = m.get("openai:gpt-4o").err().unwrap_or_default();
         assert!(e.contains("not offered"), "{e}");
+    }
+
+    #[test]
+    fn only_the_embedded_engine_skips_the_queue() {
+        assert!(batches_itself("local"));
+        assert!(!batches_itself("openai:gpt-4o"));
+        assert!(!batches_itself("ollama:qwen3"));
+        assert!(!batches_itself("scripted:answers.json"));
     }
 }

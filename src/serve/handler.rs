@@ -19,19 +19,26 @@ use tokio::task::JoinHandle;
 /// At most this many authentication attempts per connection.
 pub const MAX_AUTH_ATTEMPTS: usize = 3;
 
-/// The SSH configuration: the host key, the one method the policy uses, the attempt limit.
-pub fn config(key: PrivateKey, policy: &Policy) -> russh::server::Config {
-    let method = match policy {
+/// The one authentication method `policy` uses.
+fn method_of(policy: &Policy) -> MethodKind {
+    match policy {
         Policy::Keys(_) => MethodKind::PublicKey,
         Policy::Password(_) => MethodKind::Password,
         Policy::Open => MethodKind::None,
-    };
+    }
+}
+
+/// The SSH configuration: the host key, the one method the policy uses, the attempt limit.
+pub fn config(key: PrivateKey, policy: &Policy) -> russh::server::Config {
     russh::server::Config {
-        methods: MethodSet::from(&[method][..]),
+        methods: MethodSet::from(&[method_of(policy)][..]),
         auth_rejection_time: std::time::Duration::from_millis(500),
         auth_rejection_time_initial: Some(std::time::Duration::ZERO),
         keys: vec![key],
-        max_auth_attempts: MAX_AUTH_ATTEMPTS,
+        // The connection's handler counts the attempts and evaluates no more than
+        // MAX_AUTH_ATTEMPTS; russh also counts the `none` request every client starts with,
+        // and cuts a connection that keeps asking after that.
+        max_auth_attempts: MAX_AUTH_ATTEMPTS + 1,
         // Idle sessions are ended by the session's own timer (after a warning); a dead peer
         // is found by keepalives.
         inactivity_timeout: None,
@@ -143,19 +150,44 @@ impl Connection {
         ));
     }
 
-    fn outcome(&mut self, user: &str, method: &str, ok: bool) -> Auth {
-        self.user = user.to_string();
-        self.attempts += 1;
-        if ok {
-            self.log(&format!("authenticated by {method}"));
-            Auth::Accept
+    /// Whether this connection has used all its attempts (a further one is not evaluated).
+    fn out_of_attempts(&self) -> bool {
+        self.attempts >= MAX_AUTH_ATTEMPTS
+    }
+
+    /// A refusal that lets the client try the policy's method again while it has attempts
+    /// left, and offers it nothing after the last (the OpenSSH client then gives up).
+    fn rejection(&self) -> Auth {
+        let methods = if self.out_of_attempts() {
+            MethodSet::empty()
         } else {
-            self.log(&format!(
-                "{method} authentication refused (attempt {} of {MAX_AUTH_ATTEMPTS})",
-                self.attempts
-            ));
-            Auth::reject()
+            MethodSet::from(&[method_of(&self.shared.policy)][..])
+        };
+        Auth::Reject {
+            proceed_with_methods: Some(methods),
+            partial_success: false,
         }
+    }
+
+    /// Counts an attempt and logs its outcome; `check` is only asked while attempts are left.
+    fn outcome(&mut self, user: &str, method: &str, check: impl FnOnce(&Policy) -> bool) -> Auth {
+        self.user = user.to_string();
+        if self.out_of_attempts() {
+            self.log(&format!(
+                "{method} authentication not evaluated: all {MAX_AUTH_ATTEMPTS} attempts used"
+            ));
+            return self.rejection();
+        }
+        self.attempts += 1;
+        if check(&self.shared.policy) {
+            self.log(&format!("authenticated by {method}"));
+            return Auth::Accept;
+        }
+        self.log(&format!(
+            "{method} authentication refused (attempt {} of {MAX_AUTH_ATTEMPTS})",
+            self.attempts
+        ));
+        self.rejection()
     }
 
     /// Ends the channel with one line and `status`, without starting anything.
@@ -244,18 +276,15 @@ impl russh::server::Handler for Connection {
 
     async fn auth_none(&mut self, user: &str) -> Result<Auth, Self::Error> {
         if self.shared.policy.is_open() {
-            return Ok(self.outcome(user, "none (open server)", true));
+            return Ok(self.outcome(user, "none (open server)", |_| true));
         }
+        // Asking which methods there are is no attempt.
         self.user = user.to_string();
-        Ok(Auth::Reject {
-            proceed_with_methods: None,
-            partial_success: false,
-        })
+        Ok(self.rejection())
     }
 
     async fn auth_password(&mut self, user: &str, password: &str) -> Result<Auth, Self::Error> {
-        let ok = self.shared.policy.allows_password(password);
-        Ok(self.outcome(user, "password", ok))
+        Ok(self.outcome(user, "password", |p| p.allows_password(password)))
     }
 
     async fn auth_publickey_offered(
@@ -269,7 +298,7 @@ impl russh::server::Handler for Connection {
         } else {
             self.user = user.to_string();
             self.log("offered a key that is not authorized");
-            Ok(Auth::reject())
+            Ok(self.rejection())
         }
     }
 
@@ -278,8 +307,7 @@ impl russh::server::Handler for Connection {
         user: &str,
         key: russh::server::VerifiedPublicKey<'_>,
     ) -> Result<Auth, Self::Error> {
-        let ok = self.shared.policy.allows_key(key.public_key);
-        Ok(self.outcome(user, "public key", ok))
+        Ok(self.outcome(user, "public key", |p| p.allows_key(key.public_key)))
     }
 
     async fn auth_keyboard_interactive<'a>(
@@ -288,7 +316,7 @@ impl russh::server::Handler for Connection {
         _submethods: &str,
         _response: Option<russh::server::Response<'a>>,
     ) -> Result<Auth, Self::Error> {
-        Ok(self.outcome(user, "keyboard-interactive", false))
+        Ok(self.outcome(user, "keyboard-interactive", |_| false))
     }
 
     async fn channel_open_session(

@@ -8,7 +8,7 @@ use ratatui::crossterm::event::{Event as TermEvent, KeyEvent};
 use ratatui::layout::Rect;
 use ratatui::style::Modifier;
 use ratatui::widgets::{Block, Borders};
-use ratatui_textarea::{TextArea, WrapMode};
+use ratatui_textarea::{CursorMove, TextArea, WrapMode};
 use std::path::{Path, PathBuf};
 
 /// One template being edited.
@@ -90,6 +90,42 @@ impl PromptEditor {
     }
 }
 
+/// What a watcher is shown of someone's editor: plain data (the widget itself holds cells
+/// that cannot be shared between threads).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EditorView {
+    pub template: String,
+    pub text: String,
+    pub from_event: usize,
+    /// The cursor's (row, column) in characters.
+    pub cursor: (usize, usize),
+    pub message: Option<(String, Meaning)>,
+}
+
+impl PromptEditor {
+    /// The editor as a watcher is shown it.
+    pub fn view(&self) -> EditorView {
+        let c = self.area.cursor();
+        EditorView {
+            template: self.template.clone(),
+            text: self.text(),
+            from_event: self.from_event,
+            cursor: (c.0, c.1),
+            message: self.message.clone(),
+        }
+    }
+
+    /// An editor showing `v` (its text is already clean: it came from an editor).
+    pub fn from_view(v: &EditorView) -> Self {
+        let mut e = PromptEditor::new(&v.template, &v.text, v.from_event);
+        let clamp = |n: usize| u16::try_from(n).unwrap_or(u16::MAX);
+        e.area
+            .move_cursor(CursorMove::Jump(clamp(v.cursor.0), clamp(v.cursor.1)));
+        e.message.clone_from(&v.message);
+        e
+    }
+}
+
 /// Where saved prompt overrides live: `<config dir>/prompts/` (layered over the built-ins at
 /// start, in the `<agent>/<name>.txt` layout of the repository's `prompts/`).
 pub fn prompt_dir() -> Option<PathBuf> {
@@ -115,6 +151,19 @@ mod tests {
         assert_eq!(e.text(), "Xpline one\nline two");
         e.set_text("fresh");
         assert_eq!(e.text(), "fresh");
+    }
+
+    #[test]
+    fn a_view_rebuilds_the_same_editor() {
+        let mut e = PromptEditor::new("infoseeker/plan", "line one\nline two", 3);
+        e.key(KeyEvent::new(KeyCode::Down, KeyModifiers::NONE));
+        e.key(KeyEvent::new(KeyCode::Char('X'), KeyModifiers::NONE));
+        e.message = Some(("saved".to_string(), Meaning::Success));
+        let v = e.view();
+        assert_eq!(v.cursor, (1, 1));
+        let copy = PromptEditor::from_view(&v);
+        assert_eq!(copy.view(), v);
+        assert_eq!(copy.text(), "line one\nXline two");
     }
 
     #[test]

@@ -233,9 +233,12 @@ impl Theme {
         })
     }
 
-    /// Applies `NO_COLOR` (any non-empty value) and `COLORTERM`.
+    /// Applies `NO_COLOR` (any non-empty value), `TERM=dumb` (a terminal without colour)
+    /// and `COLORTERM`.
     pub fn apply_env(&mut self, env: &dyn Fn(&str) -> Option<String>) {
-        if env("NO_COLOR").is_some_and(|v| !v.is_empty()) {
+        if env("NO_COLOR").is_some_and(|v| !v.is_empty())
+            || env("TERM").is_some_and(|v| v == "dumb")
+        {
             self.no_color = true;
         }
         self.truecolor = env("COLORTERM").is_some_and(|v| {
@@ -453,6 +456,16 @@ mod tests {
                 .contains(Modifier::REVERSED)
         );
         assert_eq!(t.swatch([200, 10, 10]), Color::Reset);
+    }
+
+    #[test]
+    fn a_dumb_terminal_gets_no_colour() {
+        let dumb = |k: &str| (k == "TERM").then(|| "dumb".to_string());
+        let t = Theme::load("dark", &dumb).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(t.style(Meaning::Selection).fg, None);
+        let xterm = |k: &str| (k == "TERM").then(|| "xterm-256color".to_string());
+        let t = Theme::load("dark", &xterm).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(t.style(Meaning::Selection).fg, Some(Color::Black));
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! What a watcher is shown of another person's playground: the episode, where its cursor is,
-//! the pane on top and the message line, copied after each of the presenter's frames. The
-//! watcher keeps its own size, overlays and (once it scrolls) its own cursor.
+//! the pane on top, the message line and whatever covers the panes (help, a picker, the raw
+//! call, the prompt editor), copied after each of the presenter's frames. The watcher keeps its
+//! own size and (once it scrolls) its own cursor.
 
-use super::{App, RunState, Setup, Waiting};
+use super::{App, Overlay, RunState, Setup, Waiting};
 use crate::trace::Event;
+use crate::tui::editor::{EditorView, PromptEditor};
 use crate::tui::keymap::{self, Action, Context};
+use crate::tui::pickers::Picker;
 use crate::tui::theme::Meaning;
 use ratatui::crossterm::event::KeyEvent;
 use std::time::Instant;
@@ -23,6 +26,46 @@ pub struct Mirror {
     pub message: Option<(String, Meaning)>,
     pub asked: Option<String>,
     pub input: String,
+    pub input_focus: bool,
+    pub overlay: Covering,
+}
+
+/// What covers the presenter's panes, as plain data a watcher can be sent.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Covering {
+    None,
+    Help { scroll: u16 },
+    Picker(Picker),
+    Raw { index: usize, scroll: u16 },
+    Editor(EditorView),
+}
+
+impl Covering {
+    fn of(o: &Overlay) -> Covering {
+        match o {
+            Overlay::None => Covering::None,
+            Overlay::Help { scroll } => Covering::Help { scroll: *scroll },
+            Overlay::Picker(p) => Covering::Picker(p.clone()),
+            Overlay::Raw { index, scroll } => Covering::Raw {
+                index: *index,
+                scroll: *scroll,
+            },
+            Overlay::Editor(e) => Covering::Editor(e.view()),
+        }
+    }
+
+    fn overlay(&self) -> Overlay {
+        match self {
+            Covering::None => Overlay::None,
+            Covering::Help { scroll } => Overlay::Help { scroll: *scroll },
+            Covering::Picker(p) => Overlay::Picker(p.clone()),
+            Covering::Raw { index, scroll } => Overlay::Raw {
+                index: *index,
+                scroll: *scroll,
+            },
+            Covering::Editor(v) => Overlay::Editor(Box::new(PromptEditor::from_view(v))),
+        }
+    }
 }
 
 /// What a watcher's key does.
@@ -49,6 +92,8 @@ impl App {
             message: self.message.clone(),
             asked: self.asked.clone(),
             input: self.input.text.clone(),
+            input_focus: self.input_focus,
+            overlay: Covering::of(&self.overlay),
         }
     }
 
@@ -68,6 +113,8 @@ impl App {
         self.message.clone_from(&m.message);
         self.asked.clone_from(&m.asked);
         self.input.text.clone_from(&m.input);
+        self.input_focus = m.input_focus;
+        self.overlay = m.overlay.overlay();
         self.now = Instant::now();
         self.refresh_scene();
     }

@@ -371,3 +371,33 @@ fn pickers_change_the_setup_and_restart() {
     assert_eq!(l.task, TaskId::ALL[5]);
     assert_eq!(a.setup.task, TaskId::ALL[5]);
 }
+
+#[test]
+fn a_watcher_is_shown_the_presenters_overlay_and_its_closing() {
+    let mut presenter = app(AgentKind::Bayes);
+    let mut watcher = app(AgentKind::Human);
+    presenter.handle(key('T'));
+    watcher.follow(&presenter.mirror(), None);
+    match &watcher.overlay {
+        Overlay::Picker(p) => assert_eq!(p.kind, crate::tui::pickers::PickerKind::Task),
+        other => panic!("the task picker, not {other:?}"),
+    }
+    presenter.handle(AppEvent::Key(KeyEvent::new(
+        KeyCode::Esc,
+        KeyModifiers::NONE,
+    )));
+    presenter.handle(key('?'));
+    watcher.follow(&presenter.mirror(), None);
+    assert!(
+        matches!(watcher.overlay, Overlay::Help { .. }),
+        "{:?}",
+        watcher.overlay
+    );
+    presenter.handle(key('?'));
+    watcher.follow(&presenter.mirror(), None);
+    assert!(
+        matches!(watcher.overlay, Overlay::None),
+        "{:?}",
+        watcher.overlay
+    );
+}
