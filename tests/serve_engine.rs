@@ -15,7 +15,7 @@ mod prereq;
 mod classroom;
 
 use infoseeker::llm::local::default_model_path;
-use infoseeker::llm::{Llm, Message, Request};
+use infoseeker::llm::{Message, Request};
 use infoseeker::serve::engine::SharedModels;
 use serde_json::json;
 use std::sync::atomic::{AtomicUsize, Ordering};

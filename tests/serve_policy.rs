@@ -24,21 +24,22 @@ fn the_class_password_lets_in_and_a_wrong_one_is_refused_after_three_attempts() 
     let home = Home::with_password(PASSWORD);
     let _server = home.serve(&[]);
 
-    // A wrong password: the client would ask five times, the server stops it after three.
+    // A wrong password: the client would ask five times; three are evaluated, and the next
+    // request ends the connection.
     let out = home
         .password_ssh("askpass-wrong", &["-T", "alice@127.0.0.1", "watch"])
         .stdin(Stdio::null())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(255), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("Too many authentication attempts"), "{err}");
     let log = home.wait_log("password authentication refused (attempt 3 of 3)");
+    assert!(log.contains("(attempt 2 of 3)"), "{log}");
     assert!(!log.contains("attempt 4"), "{log}");
     assert!(!log.contains("authenticated by"), "{log}");
-    assert_eq!(
-        home.password_prompts(),
-        3,
-        "the client was asked three times"
-    );
+    let asked = home.password_prompts();
+    assert!((3..5).contains(&asked), "asked {asked} times of five");
 
     // The right one: a playground, and `q` gives the client's shell status 0.
     let t = Tmux::start("password");

@@ -132,6 +132,8 @@ impl Home {
             "NumberOfPasswordPrompts=5",
             "-o",
             "LogLevel=ERROR",
+            "-o",
+            "SendEnv=LANG",
         ])
         .args(extra)
         .env("SSH_ASKPASS", self.path(askpass))
