@@ -227,8 +227,9 @@ fn a_session_answers_its_keys_while_another_sessions_model_call_runs() {
         answered_during_a_call,
         "session b never answered a key while session a's call ran: {seen:#?}"
     );
-    t.keys("a", &["q"]);
+    // Ctrl-C ends a session whatever covers its panes.
+    t.keys("a", &["C-c"]);
     t.wait_for("a", &["exit=0"]);
-    t.keys("b", &["q"]);
+    t.keys("b", &["C-c"]);
     t.wait_for("b", &["exit=0"]);
 }

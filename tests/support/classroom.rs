@@ -15,7 +15,14 @@ pub fn bin() -> String {
 }
 
 pub fn tools_missing() -> Option<String> {
-    for (tool, arg) in [("ssh", "-V"), ("ssh-keygen", "-?"), ("tmux", "-V")] {
+    let tools = [
+        ("ssh", "-V"),
+        ("ssh-keygen", "-?"),
+        ("sftp", "-?"),
+        ("ssh-agent", "-?"),
+        ("tmux", "-V"),
+    ];
+    for (tool, arg) in tools {
         if let Err(e) = Command::new(tool).arg(arg).output() {
             return Some(format!(
                 "{tool} is not installed ({e}; apt-get install openssh-client tmux)"
