@@ -96,7 +96,7 @@ async fn sessions_share_one_embedded_model_and_its_calls_run_together() {
     assert_eq!(
         *log.lock().unwrap(),
         ["long decoding", "short done", "long done"],
-        "the short call did not wait for the long one"
+        "the short call waited for the long one to end"
     );
 }
 
