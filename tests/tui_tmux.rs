@@ -3,7 +3,9 @@
 //! the screens are checked at each point, and the terminal is back in cooked mode afterwards.
 //! Also: SIGTERM, SIGHUP, SIGINT and a panic restore the terminal and the main screen,
 //! `play --trace` steps through a trace `run` recorded, themes from a file and from the
-//! user's folder colour the screen, and NO_COLOR draws without colour codes.
+//! user's folder colour the screen, NO_COLOR draws without colour codes, and a bridged task
+//! played by hand shows the bridge's goal and drawing (control sequences removed) before the
+//! first action, follows each step and reveals the bridge's truth.
 //! Without tmux each test fails under `CI=true` and is skipped, saying why, elsewhere.
 
 #[path = "support/prereq.rs"]
@@ -606,5 +608,69 @@ fn with_no_arguments_the_playground_opens_arm_perturbed_with_infoseeker_on_the_e
         "s step",
     ]);
     t.keys(&["q"]);
+    t.assert_cooked();
+}
+
+/// The tiny test bridge (tests/bridges/tiny.py), with control sequences in its view and truth,
+/// registered in the test's own configuration folder.
+fn register_tiny_bridge(t: &Tmux) {
+    let python = std::env::var("INFOSEEKER_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let tiny = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bridges/tiny.py");
+    let dir = t.path("config/infoseeker");
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        dir.join("bridges.toml"),
+        format!(
+            "[[bridge]]\nname = \"tiny\"\ncommand = [{python:?}, {:?}, \"--escapes\"]\n",
+            tiny.display().to_string()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn a_bridged_task_played_by_hand_draws_its_view_inert_and_reveals_its_truth() {
+    let Some(t) = Tmux::start("bridged") else {
+        return;
+    };
+    register_tiny_bridge(&t);
+    t.run("", "play --task tiny/corridor --agent human");
+    // Before any action: the goal and the bridge's drawing, its control sequences removed.
+    let s = t.wait_for(&[
+        "start tiny/corridor #0",
+        "goal reach the door",
+        "[you] . . [door]",
+        "action>",
+    ]);
+    assert!(!s.contains("pwned"), "{s}");
+    let title = t.tmux(&["display-message", "-p", "-t", "t", "#{pane_title}"]);
+    assert!(
+        !title.contains("pwned"),
+        "the view set the window title: {title}"
+    );
+
+    // Completion from the bridge's admissible actions, then one step: the drawing follows.
+    t.type_text("fo");
+    t.keys(&["Tab"]);
+    t.wait_for(&["action> forward"]);
+    t.keys(&["Enter"]);
+    t.wait_for(&[
+        "step 1: forward",
+        " . [you] . [door]",
+        "goal reach the door",
+    ]);
+
+    // Leave the input line; `t` shows the bridge's truth, inert too.
+    t.keys(&["C-g", "t"]);
+    let s = t.wait_for(&["truth revealed", "nothing hidden"]);
+    assert!(!s.contains("pwned"), "{s}");
+
+    // The last step reaches the door: the episode ends as a success.
+    t.keys(&["t", "i"]);
+    t.wait_for(&["action>"]);
+    t.type_text("forward");
+    t.keys(&["Enter"]);
+    t.wait_for(&["step 2: forward", "success"]);
+    t.keys(&["C-g", "q"]);
     t.assert_cooked();
 }

@@ -2,12 +2,13 @@
 are swapped, and switches that make it fail in each way a bridge can.
 
     tiny.py [--fail crash|malformed|hang|version|refuse] [--at N] [--pid-file PATH]
-            [--started PATH]
+            [--started PATH] [--escapes]
 
 --fail acts at the N-th step request (default 1); `version` answers hello with another
 protocol version (with --started: only once the file PATH exists, which the first start
 creates, as a bridge upgraded after it was registered). --pid-file writes the process id there
-(tests check it is gone).
+(tests check it is gone). --escapes puts terminal control sequences in the view and the
+truth (a window title, colours, a screen clear), which the playground must draw inert.
 """
 
 import json
@@ -32,7 +33,8 @@ You step forward. You reached the door.
 """
 
 TASKS = [
-    {"name": "corridor", "instances": 50, "perturbed": False, "examples": EXAMPLE},
+    {"name": "corridor", "instances": 50, "perturbed": False, "examples": EXAMPLE,
+     "actions": ["forward", "back", "look"]},
     {"name": "corridor-swapped", "instances": 50, "perturbed": True},
 ]
 
@@ -51,6 +53,18 @@ if wrong_version and "--started" in args:
     wrong_version = os.path.exists(marker)
     open(marker, "a").close()
 
+escapes = "--escapes" in args
+
+
+def dressed(text):
+    """`text`, with control sequences in it under --escapes (removed, it reads the same)."""
+    if not escapes:
+        return text
+    return (text.replace("[you]", "[you]\x1b]2;pwned\x07")
+            .replace("[door]", "\x1b[31m[door]\x1b[0m\x1b[2J")
+            .replace("hidden", "\x1b[5mhidden"))
+
+
 state = {}
 steps = 0
 sys.stderr.write(f"tiny bridge started, pid {os.getpid()}\n")
@@ -68,8 +82,9 @@ for line in sys.stdin:
             "goal": "reach the door",
             "observation": f"The door is {length} steps ahead.",
             "actions": ["forward", "back", "look"],
-            "view": "[you]" + " ." * length + " [door]",
-            "truth": "forward and back are swapped" if state["swapped"] else "nothing hidden",
+            "view": dressed("[you]" + " ." * length + " [door]"),
+            "truth": dressed("forward and back are swapped" if state["swapped"]
+                             else "nothing hidden"),
         })
     elif op == "step":
         steps += 1
@@ -103,7 +118,7 @@ for line in sys.stdin:
             obs += " You reached the door."
         ahead = state["len"] - state["pos"]
         answer({"observation": obs, "ok": ok, "goal_reached": reached, "done": reached,
-                "view": " ." * state["pos"] + " [you]" + " ." * ahead + " [door]"})
+                "view": dressed(" ." * state["pos"] + " [you]" + " ." * ahead + " [door]")})
     elif op == "close":
         answer({})
         break

@@ -154,7 +154,18 @@ impl App {
     pub(super) fn update(&mut self, update: Update) {
         match update {
             Update::Event { index, event } => {
-                let moves_env = matches!(event, Event::Action { .. } | Event::Reset { .. });
+                // A bridged task's state arrives as a note after the header (its goal and
+                // first drawing) and after each action or reset (what changed): it moves the
+                // scene as much as the action does.
+                let moves_env = matches!(
+                    event,
+                    Event::Action { .. }
+                        | Event::Reset { .. }
+                        | Event::Note {
+                            kind: crate::trace::NoteKind::EnvState,
+                            ..
+                        }
+                );
                 if matches!(event, Event::Llm { .. }) {
                     self.waiting = None;
                     self.stream.clear();

@@ -371,3 +371,96 @@ fn pickers_change_the_setup_and_restart() {
     assert_eq!(l.task, TaskId::ALL[5]);
     assert_eq!(a.setup.task, TaskId::ALL[5]);
 }
+
+/// A bridged task whose bridge is never started: the playground draws a bridged task from
+/// its trace alone.
+fn bridged_task() -> TaskId {
+    use crate::env::bridge::{BridgeConfig, BridgedTask, TaskInfo};
+    let info: &'static TaskInfo = Box::leak(Box::new(TaskInfo {
+        id: "tiny/corridor".into(),
+        name: "corridor".into(),
+        instances: 50,
+        perturbed: false,
+        examples: None,
+        actions: None,
+        bridge: BridgeConfig {
+            name: "tiny".into(),
+            command: vec!["false".into()],
+            cwd: None,
+            step_timeout: Duration::from_secs(1),
+            start_timeout: Duration::from_secs(1),
+        },
+    }));
+    TaskId::Bridged(BridgedTask(info))
+}
+
+fn env_state(text: &str) -> Event {
+    Event::Note {
+        phase: Phase::Seek,
+        attempt: 0,
+        kind: NoteKind::EnvState,
+        text: text.into(),
+    }
+}
+
+fn environment_pane(a: &mut App) -> String {
+    let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(80, 24))
+        .unwrap_or_else(|e| panic!("{e}"));
+    t.draw(|f| crate::tui::ui::draw(f, a))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let buf = t.backend().buffer();
+    let cells: Vec<&str> = buf.content().iter().map(|c| c.symbol()).collect();
+    cells
+        .chunks(usize::from(buf.area.width))
+        .map(|row| row.concat())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn a_bridged_tasks_recorded_state_moves_the_scene_before_and_after_each_action() {
+    let mut setup = setup(AgentKind::Human);
+    setup.task = bridged_task();
+    let mut a = App::new(
+        setup,
+        PromptSet::builtin(),
+        Theme::parse("t", "").unwrap_or_else(|e| panic!("{e}")),
+        Glyphs::ASCII,
+    );
+    a.prompt_dir = None;
+    let _ = a.start();
+    // Before the bridge answers: no goal label with nothing after it.
+    let screen = environment_pane(&mut a);
+    assert!(screen.contains("waiting for the bridge"), "{screen}");
+    assert!(!screen.contains("goal  "), "{screen}");
+
+    // The header, then the state the bridge started in: goal and drawing before any action.
+    feed(
+        &mut a,
+        vec![
+            header(),
+            env_state(
+                r#"{"goal":"reach the door","view":"[you] . . [door]","truth":"nothing hidden"}"#,
+            ),
+        ],
+    );
+    assert_eq!(a.scene.goal, "reach the door");
+    let screen = environment_pane(&mut a);
+    assert!(screen.contains("goal reach the door"), "{screen}");
+    assert!(screen.contains("[you] . . [door]"), "{screen}");
+
+    // An action, then what changed: the drawing after the action, not the one before it.
+    let run = a.run;
+    for (index, event) in [
+        (2, action(1, "forward")),
+        (3, env_state(r#"{"view":" . [you] . [door]"}"#)),
+    ] {
+        a.handle(AppEvent::Episode {
+            run,
+            update: Update::Event { index, event },
+        });
+    }
+    let view = a.scene.bridged.as_ref().and_then(|s| s.view.clone());
+    assert_eq!(view.as_deref(), Some(" . [you] . [door]"));
+    assert_eq!(a.scene.goal, "reach the door");
+}

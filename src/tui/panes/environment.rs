@@ -3,7 +3,7 @@
 
 use super::{arm, nav, paint, stack};
 use crate::env::{Hidden, View};
-use crate::tui::app::App;
+use crate::tui::app::{App, RunState};
 use crate::tui::text::{span, wrap};
 use crate::tui::theme::Meaning;
 use ratatui::Frame;
@@ -41,17 +41,30 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App, focused: bool) {
         frame.render_widget(Paragraph::new(wrap(&lines, inner.width)), inner);
         return;
     }
-    let mut head = vec![Line::from(vec![
-        span("goal ", t.style(Meaning::Muted)),
-        span(&scene.goal, t.style(Meaning::Goal)),
-    ])];
+    // A bridged task's goal is known once the bridge has answered `reset`; until then the
+    // pane says it waits rather than drawing a label with nothing after it.
+    let mut head = Vec::new();
+    if !scene.goal.is_empty() {
+        head.push(Line::from(vec![
+            span("goal ", t.style(Meaning::Muted)),
+            span(&scene.goal, t.style(Meaning::Goal)),
+        ]));
+    } else if scene.bridged.is_some()
+        && app.following()
+        && matches!(app.state, RunState::Starting | RunState::Running)
+    {
+        head.push(Line::from(span(
+            "waiting for the bridge's first answer",
+            t.style(Meaning::Muted),
+        )));
+    }
     if let Some(o) = &scene.last_observation {
         head.push(Line::from(vec![
             span("last ", t.style(Meaning::Muted)),
             span(o, t.style(Meaning::Text)),
         ]));
     }
-    if let crate::tui::app::RunState::Failed(msg) = &app.state {
+    if let RunState::Failed(msg) = &app.state {
         head.push(Line::from(span(
             &format!("{} {msg}", app.glyphs.fail),
             t.style(Meaning::Failure),
