@@ -1,11 +1,13 @@
 //! The `infoseeker` command: parses the command line and hands each subcommand to `cli`.
 
-use clap::Parser;
 use infoseeker::cli::{Cli, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::parse_args(std::env::args_os()) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     match run(cli) {
         Ok(code) => code,
         Err(e) => {

@@ -13,15 +13,16 @@ pub mod report_cmd;
 pub mod run_cmd;
 pub mod serve_cmd;
 
-use clap::{Args, Parser, Subcommand};
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use std::ffi::OsString;
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
 #[command(
     name = "infoseeker",
     version,
-    about = "LLM agents that seek information before they plan: benchmark, agents, playground, evaluator",
-    args_conflicts_with_subcommands = true
+    about = "LLM agents that seek information before they plan: benchmark, agents, playground, evaluator"
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -33,6 +34,42 @@ pub struct Cli {
     /// With no subcommand, the playground's options (`infoseeker --task nav/basic`).
     #[command(flatten)]
     pub play: play::PlayArgs,
+}
+
+impl Cli {
+    /// Parses a command line: `--bridges FILE` before or after the subcommand, the
+    /// playground's options at the top level only without a subcommand. (clap's
+    /// `args_conflicts_with_subcommands` would refuse the subcommand after any option, the
+    /// global `--bridges` among them.)
+    pub fn parse_args<I, T>(args: I) -> Result<Cli, clap::Error>
+    where
+        I: IntoIterator<Item = T>,
+        T: Into<OsString> + Clone,
+    {
+        let mut cmd = Cli::command();
+        let m = cmd.try_get_matches_from_mut(args)?;
+        if let Some((name, _)) = m.subcommand() {
+            let given = m.ids().map(|id| id.as_str()).find(|id| {
+                *id != "bridges" && m.value_source(id) == Some(ValueSource::CommandLine)
+            });
+            if let Some(id) = given {
+                let flag = cmd
+                    .get_arguments()
+                    .find(|a| a.get_id() == id)
+                    .and_then(|a| a.get_long())
+                    .unwrap_or(id)
+                    .to_string();
+                return Err(cmd.error(
+                    clap::error::ErrorKind::ArgumentConflict,
+                    format!(
+                        "--{flag} is the playground's option: give it after `play` \
+                         (`infoseeker play --{flag} ...`) or with no subcommand, not before `{name}`"
+                    ),
+                ));
+            }
+        }
+        Cli::from_arg_matches(&m)
+    }
 }
 
 #[derive(Debug, Subcommand)]
