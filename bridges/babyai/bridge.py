@@ -141,7 +141,8 @@ def serve():
             op = req.get("op")
             if op == "hello":
                 send({"protocol": 1, "tasks": [
-                    {"name": n, "instances": INSTANCES, "perturbed": t[1]}
+                    {"name": n, "instances": INSTANCES, "perturbed": t[1],
+                     "actions": list(COMMANDS)}
                     for n, t in TASKS.items()]})
             elif op == "reset":
                 if req["task"] not in TASKS or not 0 <= req["instance"] < INSTANCES:

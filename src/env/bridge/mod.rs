@@ -26,6 +26,8 @@ pub struct TaskInfo {
     pub instances: usize,
     pub perturbed: bool,
     pub examples: Option<String>,
+    /// The task's fixed action set, when its bridge declares one (never empty).
+    pub actions: Option<Vec<String>>,
     pub bridge: BridgeConfig,
 }
 

@@ -37,6 +37,10 @@ pub struct TaskDecl {
     /// Worked examples for the agents that are shown some (ReAct, ICL, AdaPlanner).
     #[serde(default)]
     pub examples: Option<String>,
+    /// Every action the task ever accepts, when that set is fixed: structured output then
+    /// constrains each planned action to one of them.
+    #[serde(default)]
+    pub actions: Option<Vec<String>>,
 }
 
 /// The answer to `hello`.

@@ -184,6 +184,7 @@ fn load(config: &BridgeConfig) -> Result<Vec<BridgedTask>, BridgeError> {
             instances: t.instances,
             perturbed: t.perturbed,
             examples: t.examples,
+            actions: t.actions.filter(|a| !a.is_empty()),
             bridge: config.clone(),
         };
         // Registered tasks live as long as the program: task ids are copied everywhere.
