@@ -1,8 +1,9 @@
 //! Bridged environments end to end: a tiny Python bridge driven by every agent with scripted
 //! model answers to a success, through each way a bridge can fail (crash, malformed line,
 //! timeout, wrong protocol version) to an `env_error` with its stderr tail and no process left
-//! behind, the documentation's example bridge, the command line, and `bench` killed with
-//! SIGKILL resuming over a bridged task.
+//! behind, the documentation's example bridge, the command line (`--bridges` before or after
+//! the subcommand), structured output constrained to a declared action set, and `bench` killed
+//! with SIGKILL resuming over a bridged task.
 
 use infoseeker::agent::{AgentConfig, AgentKind, EpisodeResult, EpisodeSpec, run_episode};
 use infoseeker::env::TaskId;
@@ -236,6 +237,49 @@ async fn every_agent_reaches_the_goal_of_a_bridged_task() {
     let states = notes(&r, NoteKind::EnvState);
     assert_eq!(states.len(), 3, "{states:?}");
     assert!(states[0].contains("\"truth\":\"nothing hidden\"") && states[0].contains("[door]"));
+}
+
+/// The schemas of an episode's model calls, in order.
+fn schemas(r: &EpisodeResult) -> Vec<serde_json::Value> {
+    r.events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Llm { request, .. } => request.schema.clone(),
+            _ => None,
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn structured_output_allows_exactly_a_declared_action_set() {
+    // The corridor declares its actions: every planned action must be one of them.
+    let mut s = spec(
+        task("tiny/corridor"),
+        AgentKind::Vanilla,
+        vec![plan_answer("Solution Plan", &WALK)],
+    );
+    s.generation.structured = true;
+    let r = run(s).await;
+    assert!(r.summary.success, "{:?}", r.summary);
+    let schema = schemas(&r);
+    assert_eq!(
+        schema[0]["properties"]["Solution Plan"]["items"]["pattern"],
+        "^(forward|back|look)$"
+    );
+    // The swapped corridor declares none: an action is any one line.
+    let mut s = spec(
+        task("tiny/corridor-swapped"),
+        AgentKind::Infoseeker,
+        vec![
+            json!({"Reasoning": "r", "Steps": [{"Goal": "g", "Action Plan": ["look"]}]})
+                .to_string(),
+        ],
+    );
+    s.generation.structured = true;
+    let r = run(s).await;
+    let pattern = &schemas(&r)[0]["properties"]["Steps"]["items"]["properties"]["Action Plan"]["items"]
+        ["pattern"];
+    assert_eq!(pattern, "^[^\\n]{1,200}$");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -534,6 +578,60 @@ fn bridged_tasks_on_the_command_line() {
     let out = cli(&bad, &["list", "tasks"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.toml"));
+}
+
+/// `--bridges FILE` before the subcommand, as a global option is usually given.
+#[test]
+fn the_bridge_file_is_taken_before_the_subcommand_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = bridges_file(dir.path());
+    let before = |args: &[&str]| {
+        Command::new(BIN)
+            .arg("--bridges")
+            .arg(&file)
+            .args(args)
+            .env("XDG_CONFIG_HOME", dir.path().join("empty"))
+            .stdin(Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let out = before(&["list", "tasks"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("tiny/corridor-swapped"),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = before(&[
+        "run",
+        "--task",
+        "tiny/corridor",
+        "--agent",
+        "scripted",
+        "--script",
+        "forward; forward",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("Success after 2 steps"),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The playground's own options stay refused before another subcommand, saying where
+    // they go.
+    let out = Command::new(BIN)
+        .args(["--task", "tiny/corridor", "list", "tasks"])
+        .arg("--bridges")
+        .arg(&file)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("--task is the playground's option") && err.contains("not before `list`"),
+        "{err}"
+    );
 }
 
 #[test]
