@@ -528,9 +528,9 @@ mod tests {
 
     #[test]
     fn dispatch_agrees_with_the_portable_products() {
-        // 584 columns: groups of eight blocks and a rest of two; six activation rows: one
+        // 640 columns: two groups of eight blocks and a rest of four; six activation rows: one
         // group of four and two alone.
-        let (rows, cols, acts) = (5, 584, 6);
+        let (rows, cols, acts) = (5, 640, 6);
         let w4 = QMatrix::quantize_q4_1(rows, cols, &values(rows * cols, 3)).expect("q4");
         let w8 = q8_matrix(rows, cols);
         let mut a = QActs::default();
