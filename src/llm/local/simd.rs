@@ -538,19 +538,16 @@ mod tests {
         let n = cols / BLOCK;
         for r in 0..rows {
             let mut many = [0f32; 6];
+            assert_eq!(many.len(), acts);
             dot_rows(&w4, r, &a, &mut many);
-            for t in 0..acts {
+            for (t, many) in many.iter().enumerate() {
                 let fast4 = dot_row(&w4, r, &a, t);
                 let slow4 = quant::dot_q4_1(&w4, r * n, &a, t * n, n);
                 assert!(
                     (fast4 - slow4).abs() <= 1e-4 * (1.0 + slow4.abs()),
                     "{fast4} {slow4}"
                 );
-                assert_eq!(
-                    many[t].to_bits(),
-                    fast4.to_bits(),
-                    "one row at a time or many"
-                );
+                assert_eq!(many.to_bits(), fast4.to_bits(), "one row at a time or many");
                 let fast8 = dot_row(&w8, r, &a, t);
                 let slow8 = quant::dot_q8_0(&w8, r * n, &a, t * n, n);
                 assert!(
