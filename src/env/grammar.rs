@@ -56,27 +56,11 @@ fn literal(text: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::bridge::{BridgeConfig, BridgedTask, TaskInfo};
-    use std::time::Duration;
+    use crate::env::bridge::BridgedTask;
 
     /// A bridged task with `actions` declared; its bridge is never started.
     fn bridged(actions: Option<Vec<String>>) -> TaskId {
-        let info: &'static TaskInfo = Box::leak(Box::new(TaskInfo {
-            id: "b/t".into(),
-            name: "t".into(),
-            instances: 1,
-            perturbed: false,
-            examples: None,
-            actions,
-            bridge: BridgeConfig {
-                name: "b".into(),
-                command: vec!["false".into()],
-                cwd: None,
-                step_timeout: Duration::from_secs(1),
-                start_timeout: Duration::from_secs(1),
-            },
-        }));
-        TaskId::Bridged(BridgedTask(info))
+        TaskId::Bridged(BridgedTask::unstarted("b/t", 1, actions))
     }
 
     #[test]

@@ -43,6 +43,28 @@ impl BridgedTask {
     pub fn id(self) -> &'static str {
         &self.0.id
     }
+
+    /// A task `id` (`NAME/TASK`) of a bridge that is never started, for tests that only draw
+    /// or describe a bridged task (the registration is leaked, as registered tasks are).
+    #[cfg(test)]
+    pub(crate) fn unstarted(id: &str, instances: usize, actions: Option<Vec<String>>) -> Self {
+        let (bridge, name) = id.split_once('/').unwrap_or(("test", id));
+        BridgedTask(Box::leak(Box::new(TaskInfo {
+            id: id.into(),
+            name: name.into(),
+            instances,
+            perturbed: false,
+            examples: None,
+            actions,
+            bridge: BridgeConfig {
+                name: bridge.into(),
+                command: vec!["false".into()],
+                cwd: None,
+                step_timeout: Duration::from_secs(1),
+                start_timeout: Duration::from_secs(1),
+            },
+        })))
+    }
 }
 
 impl fmt::Debug for BridgedTask {

@@ -191,8 +191,8 @@ mod avx2 {
     /// Row blocks `wb..wb+n` of `w` times four activation rows (their first blocks `abs`):
     /// each row goes through the operations of [`dot_q4_1`] in the same order, so each result
     /// is bit for bit that of [`dot_q4_1`]; the weights are widened once for the four. Plain
-    /// loops, no closures: a closure would not carry this function's target features, and its
-    /// intrinsics would not be inlined.
+    /// loops, no closures: closures here were not inlined (a profile showed them as calls of
+    /// their own in the hot loop).
     #[target_feature(enable = "avx2,fma,f16c")]
     pub fn dot_q4_1_x4(w: &QMatrix, wb: usize, a: &QActs, abs: [usize; 4], n: usize) -> [f32; 4] {
         let wq = &w.qs[wb * BLOCK / 2..(wb + n) * BLOCK / 2];

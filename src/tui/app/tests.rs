@@ -405,23 +405,11 @@ fn a_watcher_is_shown_the_presenters_overlay_and_its_closing() {
 /// A bridged task whose bridge is never started: the playground draws a bridged task from
 /// its trace alone.
 fn bridged_task() -> TaskId {
-    use crate::env::bridge::{BridgeConfig, BridgedTask, TaskInfo};
-    let info: &'static TaskInfo = Box::leak(Box::new(TaskInfo {
-        id: "tiny/corridor".into(),
-        name: "corridor".into(),
-        instances: 50,
-        perturbed: false,
-        examples: None,
-        actions: None,
-        bridge: BridgeConfig {
-            name: "tiny".into(),
-            command: vec!["false".into()],
-            cwd: None,
-            step_timeout: Duration::from_secs(1),
-            start_timeout: Duration::from_secs(1),
-        },
-    }));
-    TaskId::Bridged(BridgedTask(info))
+    TaskId::Bridged(crate::env::bridge::BridgedTask::unstarted(
+        "tiny/corridor",
+        50,
+        None,
+    ))
 }
 
 fn env_state(text: &str) -> Event {
