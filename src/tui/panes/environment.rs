@@ -98,17 +98,13 @@ pub fn draw(frame: &mut Frame, area: Rect, app: &App, focused: bool) {
     }
 }
 
-/// A bridged task: the bridge's drawing (or its last answer), and its truth when revealed.
+/// A bridged task: its truth when revealed, then the bridge's drawing. The truth comes first
+/// so a drawing taller than the pane is what gets cut, never what the reveal key asked for.
 /// `span` makes the bridge's text inert before it is drawn.
 fn bridged(frame: &mut Frame, area: Rect, app: &App, state: &crate::env::world::EnvState) {
     let t = &app.theme;
-    let text = state.view.as_deref().unwrap_or("");
-    let mut lines: Vec<Line> = text
-        .lines()
-        .map(|l| Line::from(span(l, t.style(Meaning::Text))))
-        .collect();
+    let mut lines: Vec<Line> = Vec::new();
     if app.reveal {
-        lines.push(Line::from(""));
         match &state.truth {
             Some(truth) => {
                 lines.push(Line::from(span("truth", t.style(Meaning::Warning))));
@@ -123,7 +119,13 @@ fn bridged(frame: &mut Frame, area: Rect, app: &App, state: &crate::env::world::
                 t.style(Meaning::Muted),
             ))),
         }
+        lines.push(Line::from(""));
     }
+    let text = state.view.as_deref().unwrap_or("");
+    lines.extend(
+        text.lines()
+            .map(|l| Line::from(span(l, t.style(Meaning::Text)))),
+    );
     frame.render_widget(Paragraph::new(wrap(&lines, area.width)), area);
 }
 
